@@ -1,0 +1,3 @@
+from planopt.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,208 @@
+"""The ``planopt`` command: solve, validate, solvers, train, report, bench.
+
+Exit codes: 0 success, 2 bad input (printed as ``error: <file>: <field>: <what>``, no
+traceback), 1 internal error, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from importlib.metadata import entry_points
+from pathlib import Path
+
+from planopt import __version__
+from planopt.errors import InputError
+
+# Each model's module exposes run_scenario(scenario, quiet) -> RunResult,
+# summary_rows(result) -> [(label, value)] and plot_result(result, path).
+MODEL_MODULES = {"uav_search": "planopt.search.episode",
+                 "robot_assignment": "planopt.assign.episode"}
+TRAINER_GROUP = "planopt.trainers"
+BENCH_DIR = Path(__file__).resolve().parent.parent / "bench"
+
+
+def model_module(kind: str):
+    return importlib.import_module(MODEL_MODULES[kind])
+
+
+def _overrides(args: argparse.Namespace):
+    """CLI flags override the file; ``--steps`` means each model's own episode length."""
+
+    def for_kind(kind: str) -> dict:
+        out = {}
+        if args.solver is not None:
+            out["solver.name"] = args.solver
+        if args.seed is not None:
+            out["seed"] = args.seed
+        if args.time_limit is not None:
+            out["solver.time_limit"] = args.time_limit
+        if args.steps is not None:
+            out["steps" if kind == "uav_search" else "world.steps"] = args.steps
+        return out
+
+    return for_kind
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from planopt.results import check_writable, write_result
+    from planopt.scenario import load_scenario
+
+    for path, flag in ((args.out, "--out"), (args.plot, "--plot")):
+        if path:
+            check_writable(path, args.force, flag)
+    scenario = load_scenario(args.scenario, overrides=_overrides(args))
+    module = model_module(scenario.kind)
+    result = module.run_scenario(scenario, quiet=args.quiet)
+    console = Console()
+    if not args.quiet:
+        table = Table(title=f"{scenario.kind} '{scenario.name}': solver {result.solver['name']},"
+                      f" seed {result.seed}")
+        table.add_column("metric")
+        table.add_column("value", justify="right")
+        for label, value in module.summary_rows(result):
+            table.add_row(label, value)
+        console.print(table)
+    if args.out:
+        write_result(result, args.out)
+        if not args.quiet:
+            console.print(f"wrote {args.out}")
+    if args.plot:
+        module.plot_result(result, args.plot)
+        if not args.quiet:
+            console.print(f"wrote {args.plot}")
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from planopt.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    print(f"ok: {args.scenario or 'default scenario'}: {scenario.kind} '{scenario.name}',"
+          f" solver {scenario.solver.name}")
+    return 0
+
+
+def cmd_solvers(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from planopt.solvers import solver_info, solver_names
+
+    table = Table(title="registered solvers (entry-point group planopt.solvers)")
+    for column in ("name", "kind", "model", "what it is"):
+        table.add_column(column)
+    infos = sorted((solver_info(n) for n in solver_names()), key=lambda i: (i.model, i.kind))
+    for info in infos:
+        table.add_row(info.name, info.kind, info.model, info.summary)
+    Console().print(table)
+    return 0
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    trainers = {ep.name: ep for ep in entry_points(group=TRAINER_GROUP)}
+    if args.algorithm not in trainers:
+        raise InputError(f"unknown algorithm {args.algorithm!r}; available:"
+                         f" {', '.join(sorted(trainers)) or '(none registered)'}",
+                         field="train")
+    return int(trainers[args.algorithm].load()(args.rest) or 0)
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from planopt.report.cli import main as report_main
+
+    return int(report_main(args.rest) or 0)
+
+
+def _benchmarks() -> dict[str, Path]:
+    if not BENCH_DIR.is_dir():
+        return {}
+    return {p.stem: p for p in sorted(BENCH_DIR.glob("*.py")) if not p.stem.startswith("_")}
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    import runpy
+
+    benches = _benchmarks()
+    if not benches:
+        raise InputError(f"no benchmarks found in {BENCH_DIR} (they ship with the source"
+                         " checkout, not the wheel)", field="bench")
+    names = [args.name] if args.name else list(benches)
+    for name in names:
+        if name not in benches:
+            raise InputError(f"unknown benchmark {name!r}; available: {', '.join(benches)}",
+                             field="bench")
+    for name in names:
+        module = runpy.run_path(str(benches[name]))
+        module["main"](args.rest)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="planopt",
+        description="Planning for teams of robots and UAVs: exact (MILP), relaxed (LP/QP),"
+                    " heuristic and learned planners, compared on one objective.")
+    parser.add_argument("--version", action="version", version=f"planopt {__version__}")
+    sub = parser.add_subparsers(dest="verb", required=True, metavar="VERB")
+
+    solve = sub.add_parser("solve", help="run a scenario with a solver",
+                           description="Run a scenario (default: the packaged uav_search"
+                                       " scenario) and print what the team achieved.")
+    solve.add_argument("scenario", nargs="?", help="scenario YAML (default: scenarios/"
+                       "uav_search.yaml, packaged)")
+    solve.add_argument("--solver", help="registered solver name (see `planopt solvers`)")
+    solve.add_argument("--seed", type=int, help="random seed, overrides the file's")
+    solve.add_argument("--steps", type=int, help="episode length; 1 solves only the first"
+                       " decision window")
+    solve.add_argument("--time-limit", type=float, help="seconds per decision")
+    solve.add_argument("--out", help="write the result JSON here (atomically)")
+    solve.add_argument("--plot", help="draw the run into this PNG")
+    solve.add_argument("--force", action="store_true", help="overwrite existing --out/--plot")
+    solve.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    solve.set_defaults(func=cmd_solve)
+
+    validate = sub.add_parser("validate", help="check a scenario file, list every problem")
+    validate.add_argument("scenario", nargs="?")
+    validate.set_defaults(func=cmd_validate)
+
+    solvers = sub.add_parser("solvers", help="list registered solvers")
+    solvers.set_defaults(func=cmd_solvers)
+
+    train = sub.add_parser("train", help="train a learned policy (att-sched, maddpg)",
+                           add_help=False)
+    train.add_argument("algorithm", help="att-sched or maddpg; `planopt train NAME --help`")
+    train.add_argument("rest", nargs=argparse.REMAINDER)
+    train.set_defaults(func=cmd_train)
+
+    report = sub.add_parser("report", help="run a suite of scenarios x solvers x seeds",
+                            add_help=False)
+    report.add_argument("rest", nargs=argparse.REMAINDER)
+    report.set_defaults(func=cmd_report)
+
+    bench = sub.add_parser("bench", help="run benchmarks from bench/ and print figures")
+    bench.add_argument("name", nargs="?", help="one benchmark (default: all)")
+    bench.add_argument("rest", nargs=argparse.REMAINDER, help="passed to the benchmark")
+    bench.set_defaults(func=cmd_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(exc.format(), file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

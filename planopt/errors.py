@@ -1,0 +1,32 @@
+"""The one exception type for bad user input (exit code 2, no traceback)."""
+
+from __future__ import annotations
+
+
+class InputError(Exception):
+    """Bad input: a scenario, flag, option or checkpoint the user can fix.
+
+    Printed by the CLI as ``error: <source>: <field>: <message>``; several problems can be
+    carried at once (``problems``), one line each.
+    """
+
+    def __init__(self, message: str, *, source: str | None = None, field: str | None = None,
+                 problems: list[tuple[str | None, str]] | None = None):
+        self.source = source
+        self.problems = problems if problems is not None else [(field, message)]
+        super().__init__(self.format())
+
+    def format(self) -> str:
+        lines = []
+        for field, message in self.problems:
+            parts = ["error"]
+            if self.source:
+                parts.append(self.source)
+            if field:
+                parts.append(field)
+            parts.append(message)
+            lines.append(": ".join(parts))
+        return "\n".join(lines)
+
+    def with_source(self, source: str) -> InputError:
+        return InputError("", source=source, problems=self.problems)

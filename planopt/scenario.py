@@ -1,0 +1,424 @@
+"""Scenario YAML -> validated, frozen config objects (DESIGN section 2).
+
+Every field has a default, a unit and an allowed range; unknown keys are errors. Problems
+are reported as ``InputError`` naming the file and the dotted field path.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from planopt.errors import InputError
+
+Probability = Annotated[float, Field(ge=0.0, le=1.0)]
+NonNegative = Annotated[float, Field(ge=0.0)]
+
+SCENARIO_DIR = Path(__file__).parent / "scenarios"
+DEFAULT_SCENARIO = SCENARIO_DIR / "uav_search.yaml"
+
+
+class _Spec(BaseModel):
+    """Base for all scenario sections: frozen, unknown keys rejected."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# ---------------------------------------------------------------- uav_search (DESIGN 3)
+
+
+class UavTypeSpec(_Spec):
+    """A sensor type. The footprint is a Chebyshev square of side 2r+1 cells, clipped to the grid."""
+
+    footprint_radius: int = Field(2, ge=0, le=20, description="r, cells")
+    p_detect: Probability = Field(0.7, description="P_D = P(b=1 | target in cell)")
+    p_false: Probability = Field(0.15, description="P_F = P(b=1 | no target in cell)")
+    weights: tuple[NonNegative, NonNegative, NonNegative] = Field(
+        (0.5, 1.0, 0.5), description="(w1, w2, w3) on (p, chi, s) in V, paper eq. 5")
+
+    @model_validator(mode="after")
+    def _informative(self) -> UavTypeSpec:
+        if self.p_detect <= self.p_false:
+            raise ValueError(f"p_detect ({self.p_detect}) must exceed p_false ({self.p_false}),"
+                             " or a detection would lower the target probability")
+        return self
+
+
+DEFAULT_UAV_TYPES = {
+    "radar": UavTypeSpec(footprint_radius=2, p_detect=0.7, p_false=0.15, weights=(0.5, 1.0, 0.5)),
+    "optical": UavTypeSpec(footprint_radius=1, p_detect=0.95, p_false=0.02,
+                           weights=(1.5, 0.3, 0.5)),
+}
+
+
+class UavSpec(_Spec):
+    """One UAV: its type, start cell (x, y) and heading 0..7 = E, NE, N, NW, W, SW, S, SE."""
+
+    type: str
+    start: tuple[int, int]
+    heading: int = Field(2, ge=0, le=7)
+
+
+class TargetsSpec(_Spec):
+    count: int = Field(8, ge=0, le=100_000, description="k, number of targets")
+    speed_ratio: Probability = Field(0.5, description="q = v_t / v_d, chance a target moves")
+
+
+class PheromoneSpec(_Spec):
+    grow: Probability = Field(0.02, description="rho: unobserved s <- s + rho (1 - s)")
+    deposit: Probability = Field(0.5, description="d_att added on the 3x3 around a detection")
+    diffusion: Probability = Field(0.1, description="G: s <- (1 - G) s + G M s")
+
+
+class MapSpec(_Spec):
+    prior: float | list[list[Probability]] = Field(
+        0.5, description="p0: one number, or Ly rows of Lx values (prior[y][x] is cell (x, y))")
+    confirm: float = Field(0.95, gt=0.0, le=1.0, description="p_confirm: declare a cell")
+    tau: Probability = Field(0.95, description="uncertainty regrowth chi <- 1 - tau (1 - chi)")
+    pheromone: PheromoneSpec = PheromoneSpec()
+
+    @field_validator("prior")
+    @classmethod
+    def _prior_range(cls, value):
+        if isinstance(value, float | int) and not 0.0 <= value <= 1.0:
+            raise ValueError(f"must be in [0, 1], got {value}")
+        return value
+
+
+class SearchWorldSpec(_Spec):
+    grid: tuple[Annotated[int, Field(gt=0, le=10_000)], Annotated[int, Field(gt=0, le=10_000)]] = (
+        50, 50)
+    max_turn_deg: int = Field(45, ge=0, le=180, description="theta, degrees, multiple of 45")
+    targets: TargetsSpec = TargetsSpec()
+    uav_types: dict[str, UavTypeSpec] = Field(default_factory=lambda: dict(DEFAULT_UAV_TYPES))
+    uavs: list[UavSpec] | dict[str, Annotated[int, Field(ge=0)]] = Field(
+        default_factory=lambda: {"radar": 4, "optical": 4})
+    map: MapSpec = MapSpec()
+
+    @field_validator("max_turn_deg")
+    @classmethod
+    def _turn_multiple(cls, value: int) -> int:
+        if value % 45:
+            raise ValueError(f"must be a multiple of 45 (0, 45, 90, 135, 180), got {value}")
+        return value
+
+    @model_validator(mode="after")
+    def _consistent(self) -> SearchWorldSpec:
+        lx, ly = self.grid
+        problems: list[tuple[tuple, str]] = []
+        if isinstance(self.map.prior, list):
+            rows = self.map.prior
+            if len(rows) != ly or any(len(r) != lx for r in rows):
+                problems.append((("map", "prior"),
+                                 f"a prior map must have Ly={ly} rows of Lx={lx} values"))
+        if isinstance(self.uavs, dict):
+            for name in self.uavs:
+                if name not in self.uav_types:
+                    problems.append((("uavs", name), f"unknown UAV type; defined: "
+                                     f"{', '.join(self.uav_types)}"))
+            total = sum(self.uavs.values())
+            if total == 0:
+                problems.append((("uavs",), "needs at least one UAV"))
+        else:
+            total = len(self.uavs)
+            if total == 0:
+                problems.append((("uavs",), "needs at least one UAV"))
+            seen: dict[tuple[int, int], int] = {}
+            for i, uav in enumerate(self.uavs):
+                if uav.type not in self.uav_types:
+                    problems.append((("uavs", i, "type"), f"unknown UAV type {uav.type!r};"
+                                     f" defined: {', '.join(self.uav_types)}"))
+                x, y = uav.start
+                if not (0 <= x < lx and 0 <= y < ly):
+                    problems.append((("uavs", i, "start"), f"cell {list(uav.start)} is outside"
+                                     f" the grid (x in 0..{lx - 1}, y in 0..{ly - 1})"))
+                if uav.start in seen:
+                    problems.append((("uavs", i, "start"), f"cell {list(uav.start)} is also the"
+                                     f" start of uavs[{seen[uav.start]}]; starts must differ"))
+                seen.setdefault(uav.start, i)
+        if total > lx * ly:
+            problems.append((("uavs",), f"{total} UAVs do not fit in {lx * ly} cells"))
+        if problems:
+            raise _FieldErrors(problems)
+        return self
+
+    def uav_list(self) -> list[UavSpec]:
+        """The UAVs explicitly; a count per type is spread along the bottom edge, facing N.
+
+        Types are interleaved (radar, optical, radar, ...) so each type covers the width.
+        """
+        if not isinstance(self.uavs, dict):
+            return list(self.uavs)
+        lx, _ = self.grid
+        queues = [[name] * count for name, count in self.uavs.items()]
+        order: list[str] = []
+        while any(queues):
+            for q in queues:
+                if q:
+                    order.append(q.pop())
+        n = len(order)
+        rows = math.ceil(n / lx)
+        per_row = math.ceil(n / rows)
+        uavs = []
+        for i, name in enumerate(order):
+            row, col = divmod(i, per_row)
+            in_row = min(per_row, n - row * per_row)
+            x = int((col + 0.5) * lx / in_row)
+            uavs.append(UavSpec(type=name, start=(min(x, lx - 1), row), heading=2))
+        return uavs
+
+
+class SearchObjectiveSpec(_Spec):
+    """Weights of J = wV JV + wE JE + wC JC (paper eq. 1) and the swarm weights of JC."""
+
+    w_value: NonNegative = 1.0
+    w_potential: NonNegative = 5.0
+    w_coordination: NonNegative = 1.0
+    swarm_weights: tuple[NonNegative, NonNegative, NonNegative] = (1.0, 1.0, 0.5)
+
+
+class SearchSolverSpec(_Spec):
+    name: str = "greedy"
+    horizon: int = Field(4, ge=1, le=10, description="H, steps in the planning window")
+    time_limit: float = Field(2.0, gt=0.0, description="seconds per decision")
+    options: dict[str, Any] = Field(default_factory=dict)
+
+
+class UavSearchScenario(_Spec):
+    kind: Literal["uav_search"] = "uav_search"
+    name: str = "unnamed"
+    seed: int = Field(0, ge=0)
+    steps: int = Field(200, ge=1, le=1_000_000, description="episode length, UAV steps")
+    world: SearchWorldSpec = SearchWorldSpec()
+    objective: SearchObjectiveSpec = SearchObjectiveSpec()
+    solver: SearchSolverSpec = SearchSolverSpec()
+
+
+# ---------------------------------------------------------- robot_assignment (DESIGN 4)
+
+ARENA = 1.0  # the arena is [-ARENA, ARENA]^2
+
+
+def _in_arena(point: tuple[float, float]) -> tuple[float, float]:
+    if not all(-ARENA <= v <= ARENA for v in point):
+        raise ValueError(f"position {list(point)} is outside the arena [-1, 1]^2")
+    return point
+
+
+class MachineSpec(_Spec):
+    """One machine at ``pos`` (arena units); ``priority`` counts only if ``needs``."""
+
+    pos: tuple[float, float]
+    needs: bool = False
+    priority: NonNegative = 0.0
+
+    _check_pos = field_validator("pos")(classmethod(lambda cls, v: _in_arena(v)))
+
+
+class MachineLayoutSpec(_Spec):
+    """Machines generated per episode: on a rows x cols grid, or ``count`` at random."""
+
+    layout: Literal["rows", "random"] = "rows"
+    rows: int = Field(2, ge=1, le=100)
+    cols: int = Field(3, ge=1, le=100)
+    count: int | None = Field(None, ge=1, le=10_000,
+                              description="machines for layout random (default rows*cols)")
+    needing: int = Field(3, ge=0, description="m_Y, machines that need material")
+
+    @property
+    def machine_count(self) -> int:
+        if self.layout == "random" and self.count is not None:
+            return self.count
+        return self.rows * self.cols
+
+    @model_validator(mode="after")
+    def _needing_fits(self) -> MachineLayoutSpec:
+        if self.needing > self.machine_count:
+            raise _FieldErrors([(("needing",), f"{self.needing} needing machines but only"
+                                 f" {self.machine_count} machines")])
+        return self
+
+
+class AssignWorldSpec(_Spec):
+    steps: int = Field(50, ge=1, le=100_000, description="T, steps per episode")
+    robots: Annotated[int, Field(ge=1, le=10_000)] | list[tuple[float, float]] = 3
+    machines: MachineLayoutSpec | list[MachineSpec] = MachineLayoutSpec()
+    reward: Literal["spread", "paper"] = "spread"
+    priority_weight: NonNegative = Field(0.0, description="kappa: distance x (1 + kappa p_j)")
+    machines_collide: bool = True
+
+    @field_validator("robots")
+    @classmethod
+    def _robots_in_arena(cls, value):
+        if isinstance(value, list):
+            problems = []
+            for i, point in enumerate(value):
+                try:
+                    _in_arena(point)
+                except ValueError as exc:
+                    problems.append(((i,), str(exc)))
+            if not value:
+                problems.append(((), "needs at least one robot"))
+            if problems:
+                raise _FieldErrors(problems)
+        return value
+
+    @model_validator(mode="after")
+    def _priorities(self) -> AssignWorldSpec:
+        if isinstance(self.machines, list):
+            if not self.machines:
+                raise _FieldErrors([(("machines",), "needs at least one machine")])
+            needing = [m for m in self.machines if m.needs]
+            if needing and sum(m.priority for m in needing) <= 0:
+                raise _FieldErrors([(("machines",), "priorities of needing machines are all 0;"
+                                     " they must be >= 0 with a positive sum")])
+        return self
+
+    @property
+    def robot_count(self) -> int:
+        return self.robots if isinstance(self.robots, int) else len(self.robots)
+
+
+class AssignSolverSpec(_Spec):
+    name: str = "hungarian"
+    reassign_every: int = Field(0, ge=0, description="steps between assignments; 0 = once at t=0")
+    time_limit: float = Field(10.0, gt=0.0, description="seconds per decision")
+    options: dict[str, Any] = Field(default_factory=dict)
+
+
+class RobotAssignmentScenario(_Spec):
+    kind: Literal["robot_assignment"] = "robot_assignment"
+    name: str = "unnamed"
+    seed: int = Field(0, ge=0)
+    episodes: int = Field(10, ge=1, le=1_000_000)
+    world: AssignWorldSpec = AssignWorldSpec()
+    solver: AssignSolverSpec = AssignSolverSpec()
+
+
+Scenario = UavSearchScenario | RobotAssignmentScenario
+SCENARIO_KINDS: dict[str, type[_Spec]] = {
+    "uav_search": UavSearchScenario,
+    "robot_assignment": RobotAssignmentScenario,
+}
+
+
+# ----------------------------------------------------------------------- loading
+
+
+class _FieldErrors(ValueError):
+    """Raised inside validators to report several problems with their own sub-paths."""
+
+    def __init__(self, problems: list[tuple[tuple, str]]):
+        self.problems = problems
+        super().__init__("; ".join(message for _, message in problems))
+
+
+def _field_path(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "(top level)"
+
+
+def _clean_loc(loc: tuple) -> tuple:
+    # pydantic adds union-member tags (e.g. 'list[...]', 'int', 'MachineLayoutSpec') to the
+    # path; users never wrote those, so drop them.
+    return tuple(p for p in loc if isinstance(p, int) or not any(c in p for c in "[]()")
+                 and not (p[:1].isupper() or p in {"int", "float", "str", "bool",
+                                                    "function-after", "tagged-union"}))
+
+
+def _pydantic_problems(exc: ValidationError) -> list[tuple[str, str]]:
+    problems: dict[str, str] = {}
+    for err in exc.errors():
+        loc = _clean_loc(tuple(err["loc"]))
+        ctx_error = err.get("ctx", {}).get("error")
+        if isinstance(ctx_error, _FieldErrors):
+            for sub, message in ctx_error.problems:
+                problems.setdefault(_field_path(loc + tuple(sub)), message)
+            continue
+        message = err["msg"].removeprefix("Value error, ")
+        if err["type"] == "extra_forbidden":
+            message = "unknown key (check the spelling; see the scenario reference in README)"
+        elif "input" in err and err["type"] not in ("missing",) and not isinstance(
+                err["input"], dict | list):
+            message += f" (got {err['input']!r})"
+        path = _field_path(loc)
+        # A union reports one error per member; keep the first, most specific one.
+        problems.setdefault(path, message)
+    return list(problems.items())
+
+
+def _set_dotted(raw: dict, dotted: str, value: Any) -> None:
+    node = raw
+    keys = dotted.split(".")
+    for key in keys[:-1]:
+        child = node.get(key)
+        if not isinstance(child, dict):
+            child = {}
+            node[key] = child
+        node = child
+    node[keys[-1]] = value
+
+
+def parse_scenario(raw: Any, source: str = "<scenario>",
+                   overrides: Mapping[str, Any] | Callable | None = None) -> Scenario:
+    """Validate a scenario mapping (as read from YAML), with dotted-key overrides applied."""
+    if not isinstance(raw, dict):
+        raise InputError("the file must hold a mapping with a 'kind' key", source=source)
+    raw = copy.deepcopy(raw)
+    if callable(overrides):  # overrides that depend on the kind (e.g. --steps)
+        overrides = overrides(raw.get("kind"))
+    for dotted, value in (overrides or {}).items():
+        _set_dotted(raw, dotted, value)
+    kind = raw.get("kind")
+    if kind not in SCENARIO_KINDS:
+        raise InputError(f"unknown kind {kind!r}; allowed: {', '.join(SCENARIO_KINDS)}",
+                         source=source, field="kind")
+    try:
+        scenario = SCENARIO_KINDS[kind].model_validate(raw)
+    except ValidationError as exc:
+        raise InputError("", source=source, problems=_pydantic_problems(exc)) from None
+    from planopt import solvers  # late: the registry reads entry points
+
+    try:
+        solvers.check_solver(scenario.solver.name, kind)
+    except InputError as exc:
+        raise exc.with_source(source) from None
+    return scenario
+
+
+def load_scenario(path: str | Path | None = None,
+                  overrides: Mapping[str, Any] | Callable | None = None) -> Scenario:
+    """Read and validate a scenario file; ``None`` is the packaged default (uav_search)."""
+    path = Path(path) if path is not None else DEFAULT_SCENARIO
+    source = str(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise InputError("no such file", source=source) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read the file ({exc.__class__.__name__}: {exc})",
+                         source=source) from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise InputError(f"not valid YAML{where}: {getattr(exc, 'problem', exc)}",
+                         source=source) from None
+    return parse_scenario(raw, source=source, overrides=overrides)
+
+
+def scenario_dict(scenario: Scenario) -> dict[str, Any]:
+    """The validated scenario with defaults filled in, as plain JSON-ready data."""
+    return scenario.model_dump(mode="json")

@@ -1,0 +1,1 @@
+"""Model A: UAV collaborative search (IM-CSPH), DESIGN section 3."""

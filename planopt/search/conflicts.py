@@ -1,0 +1,58 @@
+"""Vertex and swap conflicts between UAV paths in a window (paper eq. 2; swap rule ours)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class ConflictTracker:
+    """Paths already taken; answers which candidate paths of another UAV stay conflict-free.
+
+    A vertex conflict: two UAVs in one cell at one step 1..H. A swap conflict: two UAVs
+    exchange cells in one step (step 0 is the start cells).
+    """
+
+    def __init__(self, window):
+        self.window = window
+        h, n = window.horizon, window.n_cells
+        self.occupied = np.zeros((h, n), dtype=bool)
+        self.edges: list[np.ndarray] = [np.empty(0, dtype=np.int64) for _ in range(h)]
+
+    def _with_start(self, i: int, paths: np.ndarray) -> np.ndarray:
+        start = np.full((len(paths), 1), self.window.start_cell[i])
+        return np.concatenate([start, paths], axis=1)
+
+    def add(self, i: int, k: int) -> None:
+        full = self._with_start(i, self.window.paths[i][k:k + 1])[0]
+        n = self.window.n_cells
+        for t in range(self.window.horizon):
+            self.occupied[t, full[t + 1]] = True
+            # store the reverse move: a candidate making it swaps with this UAV
+            self.edges[t] = np.append(self.edges[t], full[t + 1] * n + full[t])
+
+    def free(self, i: int) -> np.ndarray:
+        """(K_i,) bool: UAV i's paths with no conflict against the added ones."""
+        paths = self.window.paths[i]
+        ok = ~self.occupied[np.arange(self.window.horizon)[None, :], paths].any(axis=1)
+        full = self._with_start(i, paths)
+        n = self.window.n_cells
+        for t in range(self.window.horizon):
+            if len(self.edges[t]):
+                ok &= ~np.isin(full[:, t] * n + full[:, t + 1], self.edges[t])
+        return ok
+
+
+def plan_conflicts(window, choice) -> list[tuple[str, int, int, int]]:
+    """Every (kind, i, j, step) conflict of a joint plan; empty when the plan is feasible."""
+    found = []
+    full = [np.concatenate([[window.start_cell[i]], window.paths[i][k]])
+            for i, k in enumerate(choice)]
+    for i in range(len(full)):
+        for j in range(i + 1, len(full)):
+            a, b = full[i], full[j]
+            for t in range(1, window.horizon + 1):
+                if a[t] == b[t]:
+                    found.append(("vertex", i, j, t))
+                if a[t] == b[t - 1] and b[t] == a[t - 1]:
+                    found.append(("swap", i, j, t))
+    return found

@@ -1,0 +1,111 @@
+"""Run a uav_search scenario: the receding-horizon loop, metrics, summary and plot hooks."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from planopt.progress import NULL_TRACKER, Tracker, track
+from planopt.results import RunResult, decision_timing
+from planopt.scenario import UavSearchScenario, scenario_dict
+from planopt.search.conflicts import plan_conflicts
+from planopt.search.params import SearchParams
+from planopt.search.window import Window, build_window
+from planopt.search.world import World
+from planopt.solvers import Solver, make_solver, solver_info
+
+
+def make_search_solver(scenario: UavSearchScenario) -> Solver:
+    return make_solver(scenario.solver.name, scenario.solver.options,
+                       time_limit=scenario.solver.time_limit, seed=scenario.seed)
+
+
+def window_at(world: World, scenario: UavSearchScenario) -> Window:
+    """The decision window for the world's current state."""
+    return build_window(world.params, world.infomap, world.uav_xy, world.uav_heading,
+                        step=world.t, horizon=scenario.solver.horizon,
+                        time_limit=scenario.solver.time_limit, seed=scenario.seed)
+
+
+def run_episode(scenario: UavSearchScenario, solver: Solver | None = None,
+                tracker: Tracker = NULL_TRACKER) -> RunResult:
+    """Simulate ``scenario.steps`` steps; at each, the solver plans H steps and the first
+    move is flown. Raises RuntimeError if a solver returns an infeasible plan."""
+    started = time.perf_counter()
+    params = SearchParams.from_scenario(scenario)
+    solver = solver or make_search_solver(scenario)
+    world = World(params, scenario.seed)
+    trajectory = [world.uav_xy.copy()]
+    decisions = []
+    initial_targets = world.target_xy.copy()
+    for _ in range(scenario.steps):
+        window = window_at(world, scenario)
+        decision = solver.plan(window)
+        choice = window.choice_of(decision.plan)
+        conflicts = plan_conflicts(window, choice)
+        if conflicts:
+            raise RuntimeError(f"solver {solver.name} returned a plan with conflicts at step"
+                               f" {world.t}: {conflicts[:3]}")
+        decisions.append(decision.to_json(world.t))
+        world.step(np.array([cells[0] for cells in decision.plan]))
+        trajectory.append(world.uav_xy.copy())
+        tracker.advance(1, f"captured {len(world.events.captures)}"
+                           f" false alarms {len(world.events.false_alarms)}")
+    total_s = time.perf_counter() - started
+    info = solver_info(solver.name)
+    captures = world.events.captures
+    gaps = [d["gap"] for d in decisions if d["gap"] is not None]
+    metrics = {
+        "targets_captured": len(captures),
+        "targets": params.target_count,
+        "false_alarms": len(world.events.false_alarms),
+        "coverage": float(world.observed_ever.mean()),
+        "capture_steps": [c[0] for c in captures],
+        "mean_time_to_capture": float(np.mean([c[0] for c in captures])) if captures else None,
+        "mean_objective": float(np.mean([d["objective"] for d in decisions])),
+        "mean_gap": float(np.mean(gaps)) if gaps else None,
+    }
+    trace: dict[str, Any] = {
+        "trajectory": np.array(trajectory), "uav_type": params.uav_type,
+        "type_names": params.type_names, "final_p": world.infomap.p.copy(),
+        "initial_targets": initial_targets, "final_targets": world.target_xy.copy(),
+        "target_alive": world.target_alive.copy(), "captures": list(captures),
+        "false_alarms": list(world.events.false_alarms), "steps": scenario.steps,
+    }
+    return RunResult(kind="uav_search", scenario=scenario_dict(scenario),
+                     solver={"name": solver.name, "kind": info.kind,
+                             "options": dict(scenario.solver.options)},
+                     seed=scenario.seed, metrics=metrics, decisions=decisions,
+                     timing=decision_timing(decisions, total_s), trace=trace)
+
+
+def run_scenario(scenario: UavSearchScenario, quiet: bool = False) -> RunResult:
+    with track(scenario.steps, f"{scenario.solver.name} on {scenario.name}", quiet) as tracker:
+        return run_episode(scenario, tracker=tracker)
+
+
+def summary_rows(result: RunResult) -> list[tuple[str, str]]:
+    m = result.metrics
+    rows = [("targets captured", f"{m['targets_captured']} / {m['targets']}"),
+            ("false alarms", str(m["false_alarms"])),
+            ("coverage (cells ever observed)", f"{100 * m['coverage']:.1f} %"),
+            ("mean time to capture (steps)",
+             "-" if m["mean_time_to_capture"] is None else f"{m['mean_time_to_capture']:.1f}"),
+            ("mean window objective J", f"{m['mean_objective']:.3f}")]
+    if m["mean_gap"] is not None:
+        rows.append(("mean optimality gap", f"{100 * m['mean_gap']:.3f} %"))
+    statuses = sorted({d["status"] for d in result.decisions})
+    rows += [("decisions", f"{len(result.decisions)} ({', '.join(statuses)})"),
+             ("decision time median / max",
+              f"{1e3 * result.timing['decision_s']['median']:.2f} /"
+              f" {1e3 * result.timing['decision_s']['max']:.2f} ms"),
+             ("wall time", f"{result.timing['total_s']:.2f} s")]
+    return rows
+
+
+def plot_result(result: RunResult, path) -> None:
+    from planopt.search.plot import plot_episode
+
+    plot_episode(result, path)

@@ -1,0 +1,79 @@
+"""The one evaluator of the search window objective (DESIGN 3.4); every solver is judged by it.
+
+J = wV JV + wE JE + wC JC with
+  JV = sum_i sum_{c in Cells_i} V_i(c)                     V_i = w1 p + w2 chi + w3 s (eq. 4, 5)
+  JE = sum_i (mean_{A_i^N} Vp - mean_{A_i^F} Vp)            Vp = chi + s           (eq. 6)
+  JC = sum_{c in union_i Cells_i} V_swarm(c)                                       (eq. 7)
+Cells_i is the union of UAV i's footprints over steps 1..H, each cell counted once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from planopt.search.grid import subzones
+
+
+@dataclass(frozen=True)
+class ObjectiveTerms:
+    value: float          # JV
+    potential: float      # JE
+    coordination: float   # JC
+    total: float          # J
+
+
+def value_map(p: np.ndarray, chi: np.ndarray, s: np.ndarray, weights) -> np.ndarray:
+    """V = w1 p + w2 chi + w3 s, any shape; ``weights`` (3,)."""
+    w1, w2, w3 = weights
+    return w1 * p + w2 * chi + w3 * s
+
+
+def path_values(covered: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Sum of ``values`` (flat, N) over each row's covered cells; ``covered`` (K, C), -1 pads."""
+    return np.where(covered >= 0, values[np.maximum(covered, 0)], 0.0).sum(axis=1)
+
+
+def path_potentials(start_xy, end_xy: np.ndarray, potential: np.ndarray,
+                    shape: tuple[int, int]) -> np.ndarray:
+    """Paper eq. 6 for one UAV and K candidate end cells.
+
+    Zones (3x3 split of the area) other than the start cell's zone whose centre is nearer to
+    the end cell than to the start cell form A^N, farther ones A^F (Euclidean distances);
+    returns mean Vp over A^N minus mean Vp over A^F, an empty set counting 0. (K,)
+    """
+    zone, centres, counts = subzones(shape)
+    ly, lx = shape
+    x0, y0 = int(start_xy[0]), int(start_xy[1])
+    zone_sum = np.bincount(zone, potential.ravel(), minlength=9)
+    d_start = np.hypot(centres[:, 0] - x0, centres[:, 1] - y0)
+    end_xy = np.asarray(end_xy).reshape(-1, 2)
+    d_end = np.hypot(centres[None, :, 0] - end_xy[:, :1], centres[None, :, 1] - end_xy[:, 1:])
+    eligible = counts > 0
+    eligible[zone[y0 * lx + x0]] = False
+    near = (d_end < d_start - 1e-12) & eligible
+    far = (d_end > d_start + 1e-12) & eligible
+
+    def mean(mask: np.ndarray) -> np.ndarray:
+        n = mask @ counts
+        return np.where(n > 0, (mask @ zone_sum) / np.maximum(n, 1), 0.0)
+
+    return mean(near) - mean(far)
+
+
+def evaluate(window, choice) -> ObjectiveTerms:
+    """J of a joint plan: ``choice[i]`` is the index of UAV i's path in ``window.paths[i]``."""
+    jv = 0.0
+    je = 0.0
+    union = np.zeros(window.n_cells, dtype=bool)
+    for i, k in enumerate(choice):
+        cov = window.covered[i][k]
+        cov = cov[cov >= 0]
+        jv += float(window.type_values[window.uav_type[i]][cov].sum())
+        end = window.paths_xy[i][k, -1]
+        je += float(path_potentials(window.start_xy[i], end, window.potential, window.shape)[0])
+        union[cov] = True
+    jc = float(window.swarm_value[union].sum())
+    total = window.w_value * jv + window.w_potential * je + window.w_coordination * jc
+    return ObjectiveTerms(jv, je, jc, total)

@@ -1,0 +1,89 @@
+"""The search scenario as numeric problem data (frozen), built once per scenario."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from planopt.errors import InputError
+from planopt.scenario import UavSearchScenario
+from planopt.search.grid import HEADING_NAMES, viable_states
+
+
+@dataclass(frozen=True, eq=False)
+class SearchParams:
+    """Everything the world and the planners need, as arrays.
+
+    Maps are (Ly, Lx). Per-type arrays are indexed by the type index of ``type_names``;
+    per-UAV arrays by UAV index (n,).
+    """
+
+    shape: tuple[int, int]                 # (Ly, Lx)
+    max_turn_deg: int
+    type_names: tuple[str, ...]
+    radius: np.ndarray                     # (T,) footprint radius, cells
+    p_detect: np.ndarray                   # (T,)
+    p_false: np.ndarray                    # (T,)
+    value_weights: np.ndarray              # (T, 3) weights on (p, chi, s)
+    uav_type: np.ndarray                   # (n,) type index per UAV
+    start_xy: np.ndarray                   # (n, 2)
+    start_heading: np.ndarray              # (n,)
+    target_count: int
+    speed_ratio: float                     # q
+    prior: np.ndarray                      # (Ly, Lx) p0
+    confirm: float
+    tau: float
+    grow: float
+    deposit: float
+    diffusion: float
+    w_value: float
+    w_potential: float
+    w_coordination: float
+    swarm_weights: np.ndarray              # (3,)
+
+    @property
+    def n_uavs(self) -> int:
+        return len(self.uav_type)
+
+    @property
+    def n_cells(self) -> int:
+        return self.shape[0] * self.shape[1]
+
+    @classmethod
+    def from_scenario(cls, scenario: UavSearchScenario) -> SearchParams:
+        world = scenario.world
+        lx, ly = world.grid
+        names = tuple(world.uav_types)
+        types = [world.uav_types[n] for n in names]
+        uavs = world.uav_list()
+        prior = world.map.prior
+        prior_map = (np.array(prior, dtype=float) if isinstance(prior, list)
+                     else np.full((ly, lx), float(prior)))
+        start_xy = np.array([u.start for u in uavs], dtype=int).reshape(-1, 2)
+        headings = np.array([u.heading for u in uavs], dtype=int)
+        viable = viable_states((ly, lx), world.max_turn_deg)
+        for i, (x, y) in enumerate(start_xy):
+            if not viable[y, x, headings[i]]:
+                field = f"world.uavs[{i}].heading" if isinstance(world.uavs, list) else \
+                    "world.uavs"
+                raise InputError(
+                    f"a UAV at {[int(x), int(y)]} heading {HEADING_NAMES[headings[i]]} cannot"
+                    f" keep flying inside the {lx}x{ly} grid with turns of at most"
+                    f" {world.max_turn_deg} degrees; choose a heading into the grid",
+                    field=field)
+        return cls(
+            shape=(ly, lx), max_turn_deg=world.max_turn_deg, type_names=names,
+            radius=np.array([t.footprint_radius for t in types]),
+            p_detect=np.array([t.p_detect for t in types]),
+            p_false=np.array([t.p_false for t in types]),
+            value_weights=np.array([t.weights for t in types], dtype=float),
+            uav_type=np.array([names.index(u.type) for u in uavs]),
+            start_xy=start_xy, start_heading=headings,
+            target_count=world.targets.count, speed_ratio=world.targets.speed_ratio,
+            prior=prior_map, confirm=world.map.confirm, tau=world.map.tau,
+            grow=world.map.pheromone.grow, deposit=world.map.pheromone.deposit,
+            diffusion=world.map.pheromone.diffusion,
+            w_value=scenario.objective.w_value, w_potential=scenario.objective.w_potential,
+            w_coordination=scenario.objective.w_coordination,
+            swarm_weights=np.array(scenario.objective.swarm_weights, dtype=float))

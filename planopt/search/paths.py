@@ -1,0 +1,83 @@
+"""Feasible H-step paths under the turn limit and the grid (DESIGN 3.1, 3.4).
+
+Path shapes depend only on (heading, H, turn limit), so their offsets and the union of
+their footprints are built once and cached; placing them at a UAV's cell is a vectorised
+bounds check.
+"""
+
+from __future__ import annotations
+
+import itertools
+from functools import lru_cache
+
+import numpy as np
+
+from planopt.search.grid import HEADINGS, footprint_offsets, heading_changes, viable_states
+
+_FAR = 1 << 30  # padding offset: lands outside any grid
+
+
+@lru_cache(maxsize=None)
+def path_offsets(heading: int, horizon: int, max_turn_deg: int) -> tuple[np.ndarray, np.ndarray]:
+    """All turn-limited H-step paths from the origin with this start heading.
+
+    Returns offsets (K, H, 2) of the cells visited at steps 1..H and headings (K, H);
+    K = c^H with c distinct heading changes (3 at 45 degrees).
+    """
+    changes = np.array(heading_changes(max_turn_deg))
+    turns = np.array(list(itertools.product(changes, repeat=horizon))).reshape(-1, horizon)
+    headings = (heading + np.cumsum(turns, axis=1)) % 8
+    offsets = np.cumsum(HEADINGS[headings], axis=1)
+    for a in (offsets, headings):
+        a.setflags(write=False)
+    return offsets, headings
+
+
+@lru_cache(maxsize=None)
+def coverage_offsets(heading: int, horizon: int, max_turn_deg: int, radius: int) -> np.ndarray:
+    """(K, C, 2): for each path, the distinct offsets its footprints cover over steps 1..H,
+    padded with far-away offsets (which fall outside the grid)."""
+    offsets, _ = path_offsets(heading, horizon, max_turn_deg)
+    fp = footprint_offsets(radius)
+    span = 2 * (horizon + radius) + 1
+    # Encode each covered offset as one integer, deduplicate per row by sorting.
+    pts = (offsets[:, :, None, :] + fp[None, None, :, :]).reshape(len(offsets), -1, 2)
+    code = np.sort((pts[..., 1] + span) * (2 * span + 1) + (pts[..., 0] + span), axis=1)
+    dup = np.zeros_like(code, dtype=bool)
+    dup[:, 1:] = code[:, 1:] == code[:, :-1]
+    width = int((~dup).sum(axis=1).max())
+    out = np.full((len(code), width, 2), _FAR)
+    for k in range(len(code)):  # once per cache entry, not per step
+        uniq = code[k][~dup[k]]
+        out[k, :len(uniq), 0] = uniq % (2 * span + 1) - span
+        out[k, :len(uniq), 1] = uniq // (2 * span + 1) - span
+    out.setflags(write=False)
+    return out
+
+
+def feasible_paths(xy: tuple[int, int], heading: int, horizon: int, max_turn_deg: int,
+                   shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The paths a UAV at cell ``xy`` with ``heading`` may fly: inside the grid at every step
+    and ending in a viable state (one from which it can keep flying).
+
+    Returns (index into ``path_offsets`` (K',), cells (K', H, 2) as (x, y), headings (K', H)).
+    """
+    ly, lx = shape
+    offsets, headings = path_offsets(heading, horizon, max_turn_deg)
+    cells = offsets + np.asarray(xy)
+    inside = ((cells[..., 0] >= 0) & (cells[..., 0] < lx) & (cells[..., 1] >= 0)
+              & (cells[..., 1] < ly)).all(axis=1)
+    keep = np.flatnonzero(inside)
+    end = cells[keep, -1]
+    viable = viable_states(shape, max_turn_deg)[end[:, 1], end[:, 0], headings[keep, -1]]
+    keep = keep[viable]
+    return keep, cells[keep], headings[keep]
+
+
+def covered_cells(xy: tuple[int, int], heading: int, horizon: int, max_turn_deg: int,
+                  radius: int, shape: tuple[int, int], keep: np.ndarray) -> np.ndarray:
+    """(K', C) flat indices of the distinct cells each kept path observes, -1 as padding."""
+    ly, lx = shape
+    pts = coverage_offsets(heading, horizon, max_turn_deg, radius)[keep] + np.asarray(xy)
+    inside = (pts[..., 0] >= 0) & (pts[..., 0] < lx) & (pts[..., 1] >= 0) & (pts[..., 1] < ly)
+    return np.where(inside, pts[..., 1] * lx + pts[..., 0], -1)

@@ -1,0 +1,76 @@
+"""The episode picture: trajectories over the final probability map, and the capture curve."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from planopt.results import RunResult, atomic_write_bytes
+
+TYPE_COLOURS = ("tab:orange", "tab:cyan", "tab:pink", "tab:olive", "tab:purple")
+
+
+def capture_curve(capture_steps: list[int], steps: int) -> np.ndarray:
+    """(steps + 1,) number of targets captured by each step."""
+    return np.searchsorted(np.sort(capture_steps), np.arange(steps + 1), side="right")
+
+
+def plot_episode(result: RunResult, path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tr = result.trace
+    ly, lx = tr["final_p"].shape
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 6), gridspec_kw={"width_ratios": [1.25, 1]})
+    im = ax.imshow(tr["final_p"], origin="lower", cmap="Greys", vmin=0, vmax=1,
+                   extent=(-0.5, lx - 0.5, -0.5, ly - 0.5))
+    fig.colorbar(im, ax=ax, fraction=0.046, pad=0.03, label="final target probability p")
+    traj = tr["trajectory"]
+    seen = set()
+    for i in range(traj.shape[1]):
+        t = int(tr["uav_type"][i])
+        label = tr["type_names"][t] if t not in seen else None
+        seen.add(t)
+        colour = TYPE_COLOURS[t % len(TYPE_COLOURS)]
+        ax.plot(traj[:, i, 0], traj[:, i, 1], "-", color=colour, lw=1.2, alpha=0.85,
+                label=label)
+        ax.plot(traj[0, i, 0], traj[0, i, 1], "s", color=colour, ms=6, mec="k")
+    alive = tr["target_alive"]
+    ft = tr["final_targets"]
+    if alive.any():
+        ax.plot(ft[alive, 0], ft[alive, 1], "x", color="tab:red", ms=9, mew=2,
+                label="target (not found)")
+    if tr["captures"]:
+        c = np.array(tr["captures"])
+        ax.plot(c[:, 1], c[:, 2], "*", color="gold", ms=15, mec="k", label="capture")
+    if tr["false_alarms"]:
+        f = np.array(tr["false_alarms"])
+        ax.plot(f[:, 1], f[:, 2], "o", mfc="none", mec="tab:red", ms=6, label="false alarm")
+    ax.set_xlim(-0.5, lx - 0.5)
+    ax.set_ylim(-0.5, ly - 0.5)
+    ax.set_xlabel("x (cells)")
+    ax.set_ylabel("y (cells)")
+    ax.set_title(f"{result.scenario['name']}: {result.solver['name']}, seed {result.seed}")
+    ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
+
+    steps = tr["steps"]
+    curve = capture_curve([c[0] for c in tr["captures"]], steps)
+    fa_curve = capture_curve([f[0] for f in tr["false_alarms"]], steps)
+    ax2.step(np.arange(steps + 1), curve, where="post", color="tab:green",
+             label="targets captured")
+    ax2.step(np.arange(steps + 1), fa_curve, where="post", color="tab:red", ls="--",
+             label="false alarms")
+    ax2.axhline(result.metrics["targets"], color="grey", lw=0.8, ls=":", label="targets")
+    ax2.set_xlabel("step")
+    ax2.set_ylabel("count")
+    ax2.set_title("capture curve")
+    ax2.legend(loc="upper left")
+    ax2.grid(alpha=0.3)
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
+    plt.close(fig)
+    atomic_write_bytes(path, buffer.getvalue())

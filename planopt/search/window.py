@@ -1,0 +1,132 @@
+"""The planning window: a snapshot of the maps and UAV states plus every UAV's feasible
+paths with their precomputed gains (DESIGN 3.4). Solvers read a Window, return a Decision."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from planopt.search import objective
+from planopt.search.infomap import InfoMap
+from planopt.search.params import SearchParams
+from planopt.search.paths import covered_cells, feasible_paths
+from planopt.solvers import Decision, relative_gap
+
+
+@dataclass(frozen=True, eq=False)
+class Window:
+    """One decision. n UAVs, N = Ly*Lx cells, K_i paths of H steps for UAV i.
+
+    Flat cell index is y*Lx + x. ``covered[i][k]`` lists (padded with -1) the distinct cells
+    path k of UAV i observes over steps 1..H; ``value_gain[i][k]`` is its JV term and
+    ``potential_gain[i][k]`` its JE term, both as the evaluator computes them.
+    """
+
+    step: int
+    horizon: int
+    shape: tuple[int, int]
+    max_turn_deg: int
+    time_limit: float
+    seed: int
+    uav_type: np.ndarray          # (n,)
+    radius: np.ndarray            # (n,) footprint radius per UAV
+    precision: np.ndarray         # (n,) P_D - P_F per UAV (greedy plans precise sensors first)
+    start_xy: np.ndarray          # (n, 2)
+    start_heading: np.ndarray     # (n,)
+    p: np.ndarray                 # (N,) snapshot of the maps
+    chi: np.ndarray
+    s: np.ndarray
+    type_weights: np.ndarray      # (T, 3)
+    swarm_weights: np.ndarray     # (3,)
+    w_value: float
+    w_potential: float
+    w_coordination: float
+    type_values: np.ndarray       # (T, N) V per UAV type
+    swarm_value: np.ndarray       # (N,) V with the swarm weights
+    potential: np.ndarray         # (N,) Vp = chi + s
+    paths_xy: tuple[np.ndarray, ...]     # (K_i, H, 2)
+    paths: tuple[np.ndarray, ...]        # (K_i, H) flat cells
+    headings: tuple[np.ndarray, ...]     # (K_i, H)
+    covered: tuple[np.ndarray, ...]      # (K_i, C_i)
+    value_gain: tuple[np.ndarray, ...]   # (K_i,)
+    potential_gain: tuple[np.ndarray, ...]  # (K_i,)
+
+    @property
+    def n_uavs(self) -> int:
+        return len(self.uav_type)
+
+    @property
+    def n_cells(self) -> int:
+        return self.shape[0] * self.shape[1]
+
+    @property
+    def start_cell(self) -> np.ndarray:
+        return self.start_xy[:, 1] * self.shape[1] + self.start_xy[:, 0]
+
+    def path_counts(self) -> list[int]:
+        return [len(p) for p in self.paths]
+
+    def own_gain(self, i: int) -> np.ndarray:
+        """Per-path terms of UAV i that do not depend on the others: wV JV_i + wE JE_i."""
+        return self.w_value * self.value_gain[i] + self.w_potential * self.potential_gain[i]
+
+    def evaluate(self, choice) -> objective.ObjectiveTerms:
+        return objective.evaluate(self, choice)
+
+    def plan_cells(self, choice) -> list[list[list[int]]]:
+        return [self.paths_xy[i][k].tolist() for i, k in enumerate(choice)]
+
+    def choice_of(self, plan_cells) -> tuple[int, ...]:
+        """Path indices of a plan given as cells per UAV (raises if a path is not offered)."""
+        choice = []
+        for i, cells in enumerate(plan_cells):
+            match = np.flatnonzero((self.paths_xy[i] == np.asarray(cells)).all(axis=(1, 2)))
+            if len(match) == 0:
+                raise ValueError(f"UAV {i}: path {cells} is not a feasible path of this window")
+            choice.append(int(match[0]))
+        return tuple(choice)
+
+    def decision(self, choice, status: str, *, started: float, bound: float | None = None,
+                 info: dict | None = None) -> Decision:
+        """A Decision whose objective is the evaluator's J of ``choice``."""
+        value = self.evaluate(choice).total
+        return Decision(sense="max", objective=value, status=status,
+                        plan=self.plan_cells(choice), bound=bound,
+                        gap=relative_gap(value, bound), solve_s=time.perf_counter() - started,
+                        info=info)
+
+
+def build_window(params: SearchParams, infomap: InfoMap, uav_xy: np.ndarray,
+                 uav_heading: np.ndarray, *, step: int, horizon: int, time_limit: float,
+                 seed: int = 0) -> Window:
+    """Snapshot the maps and enumerate every UAV's feasible paths with their gains."""
+    shape = params.shape
+    p, chi, s = infomap.p.ravel().copy(), infomap.chi.ravel().copy(), infomap.s.ravel().copy()
+    type_values = np.stack([objective.value_map(p, chi, s, w) for w in params.value_weights])
+    swarm_value = objective.value_map(p, chi, s, params.swarm_weights)
+    potential = chi + s
+    radius = params.radius[params.uav_type]
+    paths_xy, paths, headings, covered, value_gain, potential_gain = [], [], [], [], [], []
+    for i in range(params.n_uavs):
+        xy, h = (int(uav_xy[i, 0]), int(uav_xy[i, 1])), int(uav_heading[i])
+        keep, cells, heads = feasible_paths(xy, h, horizon, params.max_turn_deg, shape)
+        cov = covered_cells(xy, h, horizon, params.max_turn_deg, int(radius[i]), shape, keep)
+        paths_xy.append(cells)
+        paths.append(cells[..., 1] * shape[1] + cells[..., 0])
+        headings.append(heads)
+        covered.append(cov)
+        value_gain.append(objective.path_values(cov, type_values[params.uav_type[i]]))
+        potential_gain.append(objective.path_potentials(xy, cells[:, -1], potential, shape))
+    return Window(
+        step=step, horizon=horizon, shape=shape, max_turn_deg=params.max_turn_deg,
+        time_limit=time_limit, seed=seed, uav_type=params.uav_type.copy(), radius=radius,
+        precision=(params.p_detect - params.p_false)[params.uav_type],
+        start_xy=np.asarray(uav_xy).copy(), start_heading=np.asarray(uav_heading).copy(),
+        p=p, chi=chi, s=s, type_weights=params.value_weights, swarm_weights=params.swarm_weights,
+        w_value=params.w_value, w_potential=params.w_potential,
+        w_coordination=params.w_coordination, type_values=type_values,
+        swarm_value=swarm_value, potential=potential, paths_xy=tuple(paths_xy),
+        paths=tuple(paths), headings=tuple(headings), covered=tuple(covered),
+        value_gain=tuple(value_gain), potential_gain=tuple(potential_gain))

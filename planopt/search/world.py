@@ -1,0 +1,142 @@
+"""The simulated search world (DESIGN 3.1-3.3): UAVs, moving targets, sensing, the map.
+
+One step: UAVs take their planned move; targets move; the map predicts target motion
+(compensation); every UAV observes its footprint (Bayes update, uncertainty, pheromone);
+cells whose p reaches p_confirm are declared (capture or false alarm) and reset to p0.
+
+Randomness is split in two streams so that solvers compared with one seed face the same
+target motion: targets draw from their own generator, the same number of draws each step
+whatever the UAVs do; sensor noise draws a fixed number per UAV per step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planopt.search.grid import HEADINGS, footprint_offsets
+from planopt.search.infomap import (InfoMap, bayes_update, compensate, update_pheromone,
+                                    update_uncertainty)
+from planopt.search.params import SearchParams
+
+
+@dataclass
+class Events:
+    """What happened so far: (step, x, y) per capture and per false alarm."""
+
+    captures: list[tuple[int, int, int]] = field(default_factory=list)
+    false_alarms: list[tuple[int, int, int]] = field(default_factory=list)
+
+
+class World:
+    """Mutable episode state. ``uav_xy`` (n, 2), ``uav_heading`` (n,), ``target_xy`` (k, 2)."""
+
+    def __init__(self, params: SearchParams, seed: int):
+        self.params = params
+        target_seq, sensor_seq = np.random.SeedSequence(seed).spawn(2)
+        self.target_rng = np.random.default_rng(target_seq)
+        self.sensor_rng = np.random.default_rng(sensor_seq)
+        ly, lx = params.shape
+        self.infomap = InfoMap.initial(params.prior)
+        self.uav_xy = params.start_xy.copy()
+        self.uav_heading = params.start_heading.copy()
+        self.target_xy = np.stack([self.target_rng.integers(0, lx, params.target_count),
+                                   self.target_rng.integers(0, ly, params.target_count)], 1)
+        self.target_alive = np.ones(params.target_count, dtype=bool)
+        self.observed_ever = np.zeros(params.shape, dtype=bool)
+        self.t = 0
+        self.events = Events()
+
+    # ------------------------------------------------------------------ motion
+
+    def move_uavs(self, next_xy: np.ndarray) -> None:
+        """Move each UAV to an adjacent cell; its heading becomes the move's direction."""
+        delta = np.asarray(next_xy) - self.uav_xy
+        match = (HEADINGS[None, :, :] == delta[:, None, :]).all(axis=2)
+        if not match.any(axis=1).all():
+            raise ValueError(f"step {self.t}: a UAV move is not to an adjacent cell: {delta}")
+        self.uav_heading = match.argmax(axis=1)
+        self.uav_xy = np.asarray(next_xy).copy()
+
+    def move_targets(self) -> None:
+        """Each target moves with probability q in one of 8 directions; one that would leave
+        the grid stays (the motion that ``grid.spread`` predicts exactly)."""
+        k = self.params.target_count
+        moves = self.target_rng.random(k) < self.params.speed_ratio
+        direction = self.target_rng.integers(0, 8, k)
+        ly, lx = self.params.shape
+        proposed = self.target_xy + HEADINGS[direction] * moves[:, None]
+        inside = ((proposed[:, 0] >= 0) & (proposed[:, 0] < lx) & (proposed[:, 1] >= 0)
+                  & (proposed[:, 1] < ly))
+        self.target_xy = np.where(inside[:, None], proposed, self.target_xy)
+
+    # ----------------------------------------------------------------- sensing
+
+    def observe(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Every UAV observes its footprint. Returns flat cells, detections b, and the
+        observing sensor's P_D and P_F, one entry per (UAV, cell) observation."""
+        prm = self.params
+        ly, lx = prm.shape
+        occupied = np.zeros(prm.n_cells, dtype=bool)
+        alive = self.target_xy[self.target_alive]
+        occupied[alive[:, 1] * lx + alive[:, 0]] = True
+        cells, hits, pd, pf = [], [], [], []
+        for i in range(prm.n_uavs):
+            t = prm.uav_type[i]
+            pts = footprint_offsets(int(prm.radius[t])) + self.uav_xy[i]
+            draws = self.sensor_rng.random(len(pts))  # fixed count, in or out of the grid
+            inside = (pts[:, 0] >= 0) & (pts[:, 0] < lx) & (pts[:, 1] >= 0) & (pts[:, 1] < ly)
+            flat = pts[inside, 1] * lx + pts[inside, 0]
+            chance = np.where(occupied[flat], prm.p_detect[t], prm.p_false[t])
+            cells.append(flat)
+            hits.append(draws[inside] < chance)
+            pd.append(np.full(len(flat), prm.p_detect[t]))
+            pf.append(np.full(len(flat), prm.p_false[t]))
+        return (np.concatenate(cells), np.concatenate(hits), np.concatenate(pd),
+                np.concatenate(pf))
+
+    def sense_and_update(self) -> None:
+        prm = self.params
+        cells, hits, pd, pf = self.observe()
+        m = self.infomap
+        m.p = bayes_update(m.p, cells, hits, pd, pf)
+        m.chi = update_uncertainty(m.chi, cells, pd, prm.tau)
+        observed = np.zeros(prm.n_cells, dtype=bool)
+        observed[cells] = True
+        detected = np.zeros(prm.n_cells, dtype=bool)
+        detected[cells[hits]] = True
+        m.s = update_pheromone(m.s, observed.reshape(prm.shape), detected.reshape(prm.shape),
+                               prm.grow, prm.deposit, prm.diffusion)
+        self.observed_ever |= observed.reshape(prm.shape)
+
+    def confirm(self) -> None:
+        """Declare cells with p >= p_confirm: capture the targets there, or count a false
+        alarm; reset the cell to its prior either way."""
+        prm = self.params
+        declared = self.infomap.p >= prm.confirm
+        if not declared.any():
+            return
+        ys, xs = np.nonzero(declared)
+        alive_idx = np.flatnonzero(self.target_alive)
+        tx, ty = self.target_xy[alive_idx, 0], self.target_xy[alive_idx, 1]
+        caught = declared[ty, tx]
+        has_target = np.zeros(prm.shape, dtype=bool)
+        has_target[ty, tx] = True
+        for i in alive_idx[caught]:
+            x, y = self.target_xy[i]
+            self.events.captures.append((self.t, int(x), int(y)))
+        self.target_alive[alive_idx[caught]] = False
+        for x, y in zip(xs, ys, strict=True):
+            if not has_target[y, x]:
+                self.events.false_alarms.append((self.t, int(x), int(y)))
+        self.infomap.p[declared] = prm.prior[declared]
+
+    def step(self, next_xy: np.ndarray) -> None:
+        """Advance one step: move UAVs, move targets, compensate, sense, confirm."""
+        self.t += 1
+        self.move_uavs(next_xy)
+        self.move_targets()
+        self.infomap.p = compensate(self.infomap.p, self.params.speed_ratio)
+        self.sense_and_update()
+        self.confirm()

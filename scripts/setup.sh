@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Set up planopt in ./.venv (idempotent): the CPU build of torch first where this machine
+# has it on disk, so that the `torch>=2.3` requirement does not pull a CUDA build of
+# several GB, then planopt itself with its test extras.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PYTHON:-python3}
+[ -x .venv/bin/python ] || "$PY" -m venv .venv
+PIP=(.venv/bin/python -m pip --disable-pip-version-check -q)
+if ! .venv/bin/python -c "import torch" 2>/dev/null; then
+  # 1) a wheel on this machine's disk (pip's configured find-links), no network;
+  # 2) PyTorch's CPU index; 3) whatever PyPI serves.
+  "${PIP[@]}" install --no-index torch==2.13.0 2>/dev/null \
+    || "${PIP[@]}" install --timeout 20 --retries 1 torch \
+         --index-url https://download.pytorch.org/whl/cpu 2>/dev/null \
+    || "${PIP[@]}" install "torch>=2.3"
+fi
+"${PIP[@]}" install -e ".[test]"
