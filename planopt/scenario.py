@@ -34,7 +34,7 @@ class _Spec(BaseModel):
 
 
 class UavTypeSpec(_Spec):
-    """A sensor type. The footprint is a Chebyshev square of side 2r+1 cells, clipped to the grid."""
+    """A sensor type; its footprint is a Chebyshev square of side 2r+1 cells, clipped."""
 
     footprint_radius: int = Field(2, ge=0, le=20, description="r, cells")
     p_detect: Probability = Field(0.7, description="P_D = P(b=1 | target in cell)")
@@ -144,9 +144,28 @@ class SearchWorldSpec(_Spec):
                 seen.setdefault(uav.start, i)
         if total > lx * ly:
             problems.append((("uavs",), f"{total} UAVs do not fit in {lx * ly} cells"))
+        if not problems:
+            problems += self._trapped_starts()
         if problems:
             raise _FieldErrors(problems)
         return self
+
+    def _trapped_starts(self) -> list[tuple[tuple, str]]:
+        """A start (cell, heading) from which no flight stays inside the grid forever."""
+        from planopt.search.grid import HEADING_NAMES, viable_states
+
+        lx, ly = self.grid
+        viable = viable_states((ly, lx), self.max_turn_deg)
+        problems = []
+        for i, uav in enumerate(self.uav_list()):
+            x, y = uav.start
+            if not viable[y, x, uav.heading]:
+                where = ("uavs", i, "heading") if isinstance(self.uavs, list) else ("uavs",)
+                problems.append((where, f"a UAV at {[x, y]} heading "
+                                 f"{HEADING_NAMES[uav.heading]} cannot keep flying inside the"
+                                 f" {lx}x{ly} grid with turns of at most {self.max_turn_deg}"
+                                 " degrees; choose a heading into the grid or a larger grid"))
+        return problems
 
     def uav_list(self) -> list[UavSpec]:
         """The UAVs explicitly; a count per type is spread along the bottom edge, facing N.

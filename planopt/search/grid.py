@@ -6,7 +6,7 @@ Maps are numpy arrays of shape (Ly, Lx), so ``m[y, x]`` is cell (x, y); flat cel
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache, lru_cache
 
 import numpy as np
 
@@ -20,7 +20,7 @@ def turn_steps(max_turn_deg: int) -> int:
     return max_turn_deg // 45
 
 
-@lru_cache(maxsize=None)
+@cache
 def heading_changes(max_turn_deg: int) -> tuple[int, ...]:
     """Distinct heading changes allowed per move (at 180 degrees, +4 and -4 coincide)."""
     m = turn_steps(max_turn_deg)

@@ -6,9 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planopt.errors import InputError
 from planopt.scenario import UavSearchScenario
-from planopt.search.grid import HEADING_NAMES, viable_states
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,16 +60,6 @@ class SearchParams:
                      else np.full((ly, lx), float(prior)))
         start_xy = np.array([u.start for u in uavs], dtype=int).reshape(-1, 2)
         headings = np.array([u.heading for u in uavs], dtype=int)
-        viable = viable_states((ly, lx), world.max_turn_deg)
-        for i, (x, y) in enumerate(start_xy):
-            if not viable[y, x, headings[i]]:
-                field = f"world.uavs[{i}].heading" if isinstance(world.uavs, list) else \
-                    "world.uavs"
-                raise InputError(
-                    f"a UAV at {[int(x), int(y)]} heading {HEADING_NAMES[headings[i]]} cannot"
-                    f" keep flying inside the {lx}x{ly} grid with turns of at most"
-                    f" {world.max_turn_deg} degrees; choose a heading into the grid",
-                    field=field)
         return cls(
             shape=(ly, lx), max_turn_deg=world.max_turn_deg, type_names=names,
             radius=np.array([t.footprint_radius for t in types]),

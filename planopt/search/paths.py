@@ -8,7 +8,7 @@ bounds check.
 from __future__ import annotations
 
 import itertools
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -17,7 +17,7 @@ from planopt.search.grid import HEADINGS, footprint_offsets, heading_changes, vi
 _FAR = 1 << 30  # padding offset: lands outside any grid
 
 
-@lru_cache(maxsize=None)
+@cache
 def path_offsets(heading: int, horizon: int, max_turn_deg: int) -> tuple[np.ndarray, np.ndarray]:
     """All turn-limited H-step paths from the origin with this start heading.
 
@@ -33,7 +33,7 @@ def path_offsets(heading: int, horizon: int, max_turn_deg: int) -> tuple[np.ndar
     return offsets, headings
 
 
-@lru_cache(maxsize=None)
+@cache
 def coverage_offsets(heading: int, horizon: int, max_turn_deg: int, radius: int) -> np.ndarray:
     """(K, C, 2): for each path, the distinct offsets its footprints cover over steps 1..H,
     padded with far-away offsets (which fall outside the grid)."""

@@ -16,8 +16,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planopt.search.grid import HEADINGS, footprint_offsets
-from planopt.search.infomap import (InfoMap, bayes_update, compensate, update_pheromone,
-                                    update_uncertainty)
+from planopt.search.infomap import (
+    InfoMap,
+    bayes_update,
+    compensate,
+    update_pheromone,
+    update_uncertainty,
+)
 from planopt.search.params import SearchParams
 
 

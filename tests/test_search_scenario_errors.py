@@ -1,0 +1,110 @@
+"""Bad uav_search input: exit code 2, one line naming the file and field, no traceback."""
+
+import os
+
+import pytest
+import yaml
+
+from planopt.cli import main
+
+BASE = {"kind": "uav_search", "steps": 3,
+        "world": {"grid": [10, 10], "uavs": {"radar": 1, "optical": 1}},
+        "solver": {"name": "greedy", "horizon": 2}}
+
+
+def with_change(path: str, value):
+    import copy
+
+    raw = copy.deepcopy(BASE)
+    node = raw
+    keys = path.split(".")
+    for k in keys[:-1]:
+        node = node.setdefault(k, {})
+    node[keys[-1]] = value
+    return raw
+
+
+CASES = {
+    "unknown key": (with_change("world.gird", [5, 5]), "world.gird", "unknown key"),
+    "unknown nested key": (with_change("world.targets.cnt", 3), "world.targets.cnt",
+                           "unknown key"),
+    "wrong type": (with_change("steps", "many"), "steps", "integer"),
+    "grid not a pair": (with_change("world.grid", "big"), "world.grid", ""),
+    "probability above 1": (with_change("world.uav_types", {
+        "radar": {"p_detect": 1.2}}), "world.uav_types.radar.p_detect", "less than or equal"),
+    "negative probability": (with_change("world.targets.speed_ratio", -0.1),
+                             "world.targets.speed_ratio", "greater than or equal"),
+    "prior above 1": (with_change("world.map.prior", 1.5), "world.map.prior", "[0, 1]"),
+    "grid zero": (with_change("world.grid", [0, 10]), "world.grid[0]", "greater than 0"),
+    "grid negative": (with_change("world.grid", [10, -3]), "world.grid[1]", "greater than 0"),
+    "more uavs than cells": (with_change("world.grid", [2, 2]) | {"world": {
+        "grid": [2, 2], "uavs": {"radar": 3, "optical": 2}}}, "world.uavs", "do not fit"),
+    "start outside": (with_change("world.uavs", [{"type": "radar", "start": [10, 3]}]),
+                      "world.uavs[0].start", "outside the grid"),
+    "shared start": (with_change("world.uavs", [{"type": "radar", "start": [3, 3]},
+                                                {"type": "optical", "start": [3, 3]}]),
+                     "world.uavs[1].start", "also the start of uavs[0]"),
+    "horizon zero": (with_change("solver.horizon", 0), "solver.horizon", "greater than or"),
+    "turn not multiple of 45": (with_change("world.max_turn_deg", 30), "world.max_turn_deg",
+                                "multiple of 45"),
+    "unknown uav type": (with_change("world.uavs", {"lidar": 2}), "world.uavs.lidar",
+                         "unknown UAV type"),
+    "unknown solver": (with_change("solver.name", "gredy"), "solver.name", "unknown solver"),
+    "unknown kind": ({"kind": "uav_serch"}, "kind", "unknown kind"),
+    "prior map wrong shape": (with_change("world.map.prior", [[0.5] * 10] * 3),
+                              "world.map.prior", "Ly=10 rows"),
+    "trapped start": (with_change("world.uavs", [{"type": "radar", "start": [9, 9],
+                                                  "heading": 1}]), "world.uavs[0].heading",
+                      "cannot keep flying"),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_bad_scenario_exits_2_naming_file_and_field(case, tmp_path, capsys):
+    raw, field, words = CASES[case]
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    code = main(["solve", str(path), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "Traceback" not in err
+    first = err.strip().splitlines()[0]
+    assert first.startswith(f"error: {path}: {field}: "), err
+    assert words in first, err
+
+
+def test_validate_lists_every_problem(tmp_path, capsys):
+    raw = with_change("steps", 0)
+    raw["world"]["targets"] = {"count": -1}
+    path = tmp_path / "two.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    assert main(["validate", str(path)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 2
+    assert any(": steps: " in line for line in lines)
+    assert any(": world.targets.count: " in line for line in lines)
+
+
+def test_missing_file(tmp_path, capsys):
+    path = tmp_path / "nope.yaml"
+    assert main(["solve", str(path)]) == 2
+    assert capsys.readouterr().err.strip() == f"error: {path}: no such file"
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root reads any file")
+def test_unreadable_file(tmp_path, capsys):
+    path = tmp_path / "secret.yaml"
+    path.write_text(yaml.safe_dump(BASE))
+    path.chmod(0)
+    assert main(["solve", str(path)]) == 2
+    assert "cannot read the file" in capsys.readouterr().err
+
+
+def test_directory_and_bad_yaml(tmp_path, capsys):
+    assert main(["solve", str(tmp_path)]) == 2
+    assert "cannot read the file" in capsys.readouterr().err
+    path = tmp_path / "broken.yaml"
+    path.write_text("kind: uav_search\nworld: {grid: [3, 3\n")
+    assert main(["solve", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {path}: not valid YAML at line")

@@ -1,0 +1,83 @@
+"""Whole episodes with every heuristic: feasibility (checked independently) and determinism."""
+
+import json
+
+import numpy as np
+import pytest
+
+from planopt.search.episode import run_episode
+from planopt.search.grid import HEADINGS
+
+HEURISTICS = ["greedy", "greedy-no-potential", "greedy-no-coordination", "greedy-no-pheromone",
+              "greedy1", "sweep", "random"]
+CROWDED = [{"type": t, "start": [x, y], "heading": 2}
+           for (x, y), t in zip([(4, 3), (5, 3), (6, 3), (4, 4), (5, 4), (6, 4)],
+                                ["radar", "optical"] * 3, strict=True)]
+
+
+def check_trajectory(traj: np.ndarray, shape, max_turn_steps=1):
+    """Independent check: adjacent moves, turn limit, in grid, no vertex or swap conflict."""
+    ly, lx = shape
+    steps, n, _ = traj.shape
+    assert ((traj[..., 0] >= 0) & (traj[..., 0] < lx)).all()
+    assert ((traj[..., 1] >= 0) & (traj[..., 1] < ly)).all()
+    moves = np.diff(traj, axis=0)
+    heading = np.array([[int(np.flatnonzero((HEADINGS == m).all(1))[0]) for m in row]
+                        for row in moves])  # raises if a move is not one of the 8
+    turns = np.diff(heading, axis=0) % 8
+    assert (np.minimum(turns, 8 - turns) <= max_turn_steps).all()
+    for t in range(steps):
+        cells = {tuple(c) for c in traj[t]}
+        assert len(cells) == n, f"vertex conflict at step {t}"
+    for t in range(1, steps):
+        for i in range(n):
+            for j in range(i + 1, n):
+                assert not (np.array_equal(traj[t, i], traj[t - 1, j])
+                            and np.array_equal(traj[t, j], traj[t - 1, i])), "swap"
+
+
+@pytest.mark.parametrize("solver", HEURISTICS)
+def test_crowded_start_episode_is_conflict_free(small_search, solver):
+    scenario = small_search(world__grid=[11, 9], world__uavs=CROWDED, steps=40,
+                            solver__name=solver, solver__horizon=3)
+    result = run_episode(scenario)
+    check_trajectory(result.trace["trajectory"], (9, 11))
+    assert len(result.decisions) == 40
+    assert all(d["status"] == "heuristic" for d in result.decisions)
+
+
+def strip_timing(data: dict) -> dict:
+    data = json.loads(json.dumps(data))
+    data.pop("timing")
+    for d in data["decisions"]:
+        d.pop("solve_s")
+    return data
+
+
+@pytest.mark.parametrize("solver", ["greedy", "random"])
+def test_same_seed_same_json(small_search, solver):
+    a = run_episode(small_search(solver__name=solver, seed=3)).to_json()
+    b = run_episode(small_search(solver__name=solver, seed=3)).to_json()
+    c = run_episode(small_search(solver__name=solver, seed=4)).to_json()
+    assert strip_timing(a) == strip_timing(b)
+    assert strip_timing(a) != strip_timing(c)
+
+
+def test_greedy_beats_random_on_window_objective(small_search):
+    greedy = run_episode(small_search(steps=15))
+    rand = run_episode(small_search(steps=15, solver__name="random"))
+    assert greedy.metrics["mean_objective"] > rand.metrics["mean_objective"]
+
+
+def test_greedy_plan_is_best_single_uav_plan_when_alone(small_search):
+    from planopt.search.episode import window_at
+    from planopt.search.params import SearchParams
+    from planopt.search.world import World
+    from planopt.solvers import make_solver
+
+    scenario = small_search(world__uavs=[{"type": "optical", "start": [4, 3]}])
+    world = World(SearchParams.from_scenario(scenario), 0)
+    window = window_at(world, scenario)
+    decision = make_solver("greedy").plan(window)
+    best = max(window.evaluate((k,)).total for k in range(len(window.paths[0])))
+    assert decision.objective == pytest.approx(best)
