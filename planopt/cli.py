@@ -91,12 +91,13 @@ def cmd_solvers(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    from planopt.solvers import solver_info, solver_names
+    from planopt.solvers import solver_info, solver_keys
 
     table = Table(title="registered solvers (entry-point group planopt.solvers)")
     for column in ("name", "kind", "model", "what it is"):
         table.add_column(column)
-    infos = sorted((solver_info(n) for n in solver_names()), key=lambda i: (i.model, i.kind))
+    infos = sorted((solver_info(n, m) for n, m in solver_keys()),
+                   key=lambda i: (i.model, i.kind))
     for info in infos:
         table.add_row(info.name, info.kind, info.model, info.summary)
     Console().print(table)

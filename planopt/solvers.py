@@ -5,6 +5,10 @@ attributes ``name``, ``kind`` (exact | relaxed | heuristic | learned) and ``mode
 (uav_search | robot_assignment), is built from keyword options, and answers
 ``plan(problem) -> Decision`` for its model's problem type (a search ``Window`` or an
 ``AssignmentProblem``). planopt never imports ``baselines`` or ``learned`` by name.
+
+Two models may use one name (``milp`` solves both): an entry point named ``NAME@MODEL``
+is the solver ``NAME`` for ``MODEL``. Lookups that give a model prefer the qualified
+entry; lookups without one take the plain ``NAME`` entry, or the only ``NAME@...`` one.
 """
 
 from __future__ import annotations
@@ -80,42 +84,75 @@ def _entry_points() -> dict[str, EntryPoint]:
     return {ep.name: ep for ep in entry_points(group=GROUP)}
 
 
+def _split(key: str) -> tuple[str, str | None]:
+    name, _, model = key.partition("@")
+    return name, model or None
+
+
 def solver_names() -> list[str]:
-    return sorted(_entry_points())
+    """Registered names (a name two models share appears once)."""
+    return sorted({_split(key)[0] for key in _entry_points()})
 
 
-def _load_class(name: str) -> type:
+def solver_keys() -> list[tuple[str, str | None]]:
+    """Every registered (name, model qualifier or None), one per entry point."""
+    return sorted((_split(key) for key in _entry_points()), key=lambda k: (k[0], k[1] or ""))
+
+
+def _entry_key(name: str, model: str | None = None) -> str:
     eps = _entry_points()
-    if name not in eps:
-        raise InputError(f"unknown solver {name!r}; registered: {', '.join(sorted(eps))}",
+    if model is not None and f"{name}@{model}" in eps:
+        return f"{name}@{model}"
+    if name in eps:
+        return name
+    qualified = [key for key in eps if _split(key)[0] == name]
+    if len(qualified) == 1 and model is None:
+        return qualified[0]
+    if qualified:
+        models = ", ".join(sorted(_split(key)[1] for key in qualified))
+        raise InputError(f"solver {name!r} exists for {models}, not {model}",
                          field="solver.name")
-    return eps[name].load()
+    raise InputError(f"unknown solver {name!r}; registered: {', '.join(solver_names())}",
+                     field="solver.name")
 
 
-def solver_info(name: str) -> SolverInfo:
-    cls = _load_class(name)
+def _load_class(name: str, model: str | None = None) -> type:
+    return _entry_points()[_entry_key(name, model)].load()
+
+
+def solver_info(name: str, model: str | None = None) -> SolverInfo:
+    key = _entry_key(name, model)
+    cls = _entry_points()[key].load()
     doc = (inspect.getdoc(cls) or "").strip().splitlines()
     return SolverInfo(name=name, kind=cls.kind, model=cls.model,
-                      target=_entry_points()[name].value, summary=doc[0] if doc else "")
+                      target=_entry_points()[key].value, summary=doc[0] if doc else "")
 
 
 def check_solver(name: str, model: str) -> None:
     """Raise InputError unless ``name`` is registered for ``model``."""
-    info = solver_info(name)
-    if info.model != model:
-        fitting = [n for n in solver_names() if solver_info(n).model == model]
-        raise InputError(f"solver {name!r} is for {info.model}, not {model}; for {model}:"
+    try:
+        info = solver_info(name, model)
+    except InputError as exc:
+        if "exists for" not in str(exc):
+            raise
+        info = None
+    if info is None or info.model != model:
+        fitting = sorted({n for n, m in solver_keys() if solver_info(n, m).model == model})
+        where = info.model if info is not None else "another model"
+        raise InputError(f"solver {name!r} is for {where}, not {model}; for {model}:"
                          f" {', '.join(fitting)}", field="solver.name")
 
 
-def make_solver(name: str, options: dict[str, Any] | None = None, **common: Any) -> Solver:
+def make_solver(name: str, options: dict[str, Any] | None = None, *, model: str | None = None,
+                **common: Any) -> Solver:
     """Build a registered solver from its options.
 
-    ``common`` holds settings every solver of a model may take (``time_limit``, ``seed``);
-    they are passed only where the constructor accepts them. Unknown ``options`` are an
-    InputError that lists the allowed ones.
+    ``model`` picks among solvers that share ``name``. ``common`` holds settings every
+    solver of a model may take (``time_limit``, ``seed``); they are passed only where the
+    constructor accepts them. Unknown ``options`` are an InputError that lists the allowed
+    ones.
     """
-    cls = _load_class(name)
+    cls = _load_class(name, model)
     params = inspect.signature(cls).parameters
     takes_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
     options = dict(options or {})

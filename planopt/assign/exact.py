@@ -1,0 +1,187 @@
+"""Exact assigners (DESIGN 4.2): the Hungarian method and a CP-SAT model with side constraints.
+
+Both solve: each robot at most one task, each task at most one robot, min(n, m_Y) tasks
+served, minimise sum p_j d_ij over served + p_j D over unserved tasks. Written as
+sum_j U_j + sum_ij (C_ij - U_j) x_ij, so a rectangular assignment on C - U is exact.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from planopt.assign.problem import AssignmentProblem
+from planopt.errors import InputError
+from planopt.solvers import Decision
+
+
+def reduced_costs(problem: AssignmentProblem) -> np.ndarray:
+    """(n, m_Y) C_ij - U_j: what serving task j by robot i saves against leaving it."""
+    return problem.costs - problem.unserved[None, :]
+
+
+def hungarian_assignment(problem: AssignmentProblem) -> list[int]:
+    """An optimal per-robot machine assignment (-1 = none) by scipy's linear_sum_assignment."""
+    if problem.n_tasks == 0:
+        return [-1] * problem.n_robots
+    rows, cols = linear_sum_assignment(reduced_costs(problem))
+    return problem.assignment_from_pairs(rows, cols)
+
+
+def empty_decision(problem: AssignmentProblem, started: float) -> Decision | None:
+    """The decision when there is nothing to assign, else None."""
+    if problem.n_tasks and problem.n_robots:
+        return None
+    plan = [-1] * problem.n_robots
+    cost = problem.cost(plan)
+    return problem.decision(plan, "optimal", started, bound=cost)
+
+
+class HungarianSolver:
+    """Hungarian method (scipy linear_sum_assignment): exact, proves optimality."""
+
+    name = "hungarian"
+    kind = "exact"
+    model = "robot_assignment"
+
+    def plan(self, problem: AssignmentProblem) -> Decision:
+        started = time.perf_counter()
+        trivial = empty_decision(problem, started)
+        if trivial is not None:
+            return trivial
+        plan = hungarian_assignment(problem)
+        # An exact algorithm: its own optimum is the bound (LP duality certifies it).
+        return problem.decision(plan, "optimal", started, bound=problem.cost(plan))
+
+
+def allowed_pairs(problem: AssignmentProblem, forbidden: Sequence[Sequence[int]],
+                  capabilities: Sequence[Sequence[int] | None] | None) -> np.ndarray:
+    """(n, m) bool: may robot i serve machine j, from forbidden pairs and capabilities."""
+    n, m = problem.n_robots, problem.machine_pos.shape[0]
+    allowed = np.ones((n, m), dtype=bool)
+    for k, pair in enumerate(forbidden):
+        i, j = pair
+        if not (0 <= i < n and 0 <= j < m):
+            raise InputError(f"forbidden[{k}] = {list(pair)}: robot must be in 0..{n - 1},"
+                             f" machine in 0..{m - 1}", field="solver.options.forbidden")
+        allowed[i, j] = False
+    if capabilities is not None:
+        if len(capabilities) != n:
+            raise InputError(f"needs one entry per robot ({n}), got {len(capabilities)}",
+                             field="solver.options.capabilities")
+        for i, machines in enumerate(capabilities):
+            if machines is None:
+                continue
+            bad = [j for j in machines if not 0 <= j < m]
+            if bad:
+                raise InputError(f"capabilities[{i}]: machine {bad[0]} not in 0..{m - 1}",
+                                 field="solver.options.capabilities")
+            mask = np.zeros(m, dtype=bool)
+            mask[list(machines)] = True
+            allowed[i] &= mask
+    return allowed
+
+
+class MilpSolver:
+    """CP-SAT assignment MILP with side constraints (forbidden pairs, capabilities)."""
+
+    name = "milp"
+    kind = "exact"
+    model = "robot_assignment"
+
+    def __init__(self, forbidden: Sequence[Sequence[int]] = (),
+                 capabilities: Sequence[Sequence[int] | None] | None = None,
+                 must_serve: Sequence[int] = (), serve_all: bool = True,
+                 time_limit: float = 10.0, seed: int = 0, num_workers: int = 1):
+        """forbidden: [robot, machine] pairs that may not be matched; capabilities: per robot
+        the machines it can serve (None = any); must_serve: machines that must be served;
+        serve_all: serve exactly min(n, m_Y) tasks (DESIGN 4.2) rather than at most;
+        num_workers: CP-SAT search workers (1 is deterministic)."""
+        for k, pair in enumerate(forbidden):
+            if len(pair) != 2:
+                raise ValueError(f"forbidden[{k}] must be a [robot, machine] pair")
+        self.forbidden = [tuple(int(v) for v in p) for p in forbidden]
+        self.capabilities = capabilities
+        self.must_serve = [int(j) for j in must_serve]
+        self.serve_all = bool(serve_all)
+        self.time_limit = float(time_limit)
+        self.seed = int(seed)
+        if num_workers < 1:
+            raise ValueError("num_workers must be >= 1")
+        self.num_workers = int(num_workers)
+
+    def plan(self, problem: AssignmentProblem) -> Decision:
+        from ortools.sat.python import cp_model
+
+        started = time.perf_counter()
+        n, tasks = problem.n_robots, problem.tasks
+        allowed = allowed_pairs(problem, self.forbidden, self.capabilities)[:, tasks]
+        column = {int(j): k for k, j in enumerate(tasks)}
+        must = []
+        for j in self.must_serve:
+            if j not in column:
+                raise InputError(f"machine {j} is not a needing machine (needing:"
+                                 f" {tasks.tolist()})", field="solver.options.must_serve")
+            must.append(column[j])
+        if problem.n_tasks == 0 or n == 0:
+            if must:
+                return problem.decision([-1] * n, "infeasible", started)
+            return empty_decision(problem, started)
+        reduced = reduced_costs(problem)
+        # CP-SAT needs integers: scale so the largest coefficient is ~1e8. Each task adds
+        # exactly one rounded term, so the rounding moves the optimum by < m_Y * 0.5 / scale.
+        scale = 1e8 / max(float(np.abs(reduced).max()), 1e-12)
+        weights = np.rint(reduced * scale).astype(np.int64)
+        model = cp_model.CpModel()
+        pairs = [(i, k) for i in range(n) for k in range(problem.n_tasks) if allowed[i, k]]
+        x = {(i, k): model.NewBoolVar(f"x_{i}_{k}") for i, k in pairs}
+        by_robot: list[list] = [[] for _ in range(n)]
+        by_task: list[list] = [[] for _ in range(problem.n_tasks)]
+        for (i, k), var in x.items():
+            by_robot[i].append(var)
+            by_task[k].append(var)
+        for vars_ in by_robot:
+            if len(vars_) > 1:
+                model.AddAtMostOne(vars_)
+        for vars_ in by_task:
+            if len(vars_) > 1:
+                model.AddAtMostOne(vars_)
+        for k in must:
+            if not by_task[k]:
+                return problem.decision([-1] * n, "infeasible", started,
+                                        info={"reason": f"no robot may serve machine"
+                                                        f" {int(tasks[k])}"})
+            model.AddExactlyOne(by_task[k])
+        served = min(n, problem.n_tasks)
+        if self.serve_all:
+            model.Add(sum(x.values()) == served)
+        model.Minimize(sum(int(weights[i, k]) * var for (i, k), var in x.items()))
+        # Hint the Hungarian's matching: optimal whenever the side constraints allow it.
+        for i, j in enumerate(hungarian_assignment(problem)):
+            for k in range(problem.n_tasks):
+                if (i, k) in x:
+                    model.AddHint(x[i, k], int(j == tasks[k]))
+        solver = cp_model.CpSolver()
+        solver.parameters.max_time_in_seconds = max(self.time_limit - (time.perf_counter()
+                                                                       - started), 0.01)
+        solver.parameters.num_workers = self.num_workers
+        solver.parameters.random_seed = self.seed
+        code = solver.Solve(model)
+        info = {"cp_sat_status": solver.StatusName(code), "variables": len(x)}
+        if code == cp_model.INFEASIBLE or code == cp_model.MODEL_INVALID:
+            return problem.decision([-1] * n, "infeasible", started, info=info)
+        if code not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+            return problem.decision([-1] * n, "time_limit", started, info=info)
+        chosen = [(i, k) for (i, k), var in x.items() if solver.Value(var)]
+        plan = problem.assignment_from_pairs([i for i, _ in chosen], [k for _, k in chosen])
+        slack = problem.n_tasks * 0.5 / scale
+        bound = float(problem.unserved.sum() + solver.BestObjectiveBound() / scale - slack)
+        objective = problem.cost(plan)
+        bound = min(bound, objective)
+        # The model's own value, to check against the evaluator (they agree to the rounding).
+        info["model_objective"] = float(problem.unserved.sum() + solver.ObjectiveValue() / scale)
+        status = "optimal" if code == cp_model.OPTIMAL else "feasible"
+        return problem.decision(plan, status, started, bound=bound, info=info)

@@ -1,0 +1,99 @@
+"""Relaxed assigners (DESIGN 4.2): the assignment LP (Clarabel) and a regularised QP (OSQP).
+
+Both relax x_ij in {0, 1} to [0, 1] over the constraints of ``exact``, then round by a
+maximum-weight matching on x (so a rounded plan is always a valid assignment) and report
+the evaluator's cost of the rounded plan.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from planopt.assign.exact import empty_decision, reduced_costs
+from planopt.assign.problem import AssignmentProblem
+from planopt.solvers import Decision
+
+OPTIMAL_GAP = 1e-6  # relative; below it the LP bound certifies the rounded plan
+
+
+def _relaxation(problem: AssignmentProblem, regularization: float, solver: str,
+                solver_args: dict) -> tuple[np.ndarray, float]:
+    """Solve min sum (C - U) x + reg/2 |x|^2 over the assignment polytope with
+    sum x = min(n, m_Y); returns x (n, m_Y) and the optimal value incl. sum U."""
+    import cvxpy as cp
+
+    reduced = reduced_costs(problem)
+    x = cp.Variable(reduced.shape, nonneg=True)
+    objective = cp.sum(cp.multiply(reduced, x))
+    if regularization > 0:
+        objective = objective + 0.5 * regularization * cp.sum_squares(x)
+    constraints = [cp.sum(x, axis=1) <= 1, cp.sum(x, axis=0) <= 1,
+                   cp.sum(x) == min(reduced.shape)]
+    prob = cp.Problem(cp.Minimize(objective), constraints)
+    prob.solve(solver=solver, **solver_args)
+    if x.value is None:
+        raise RuntimeError(f"{solver} returned no solution ({prob.status})")
+    return np.clip(x.value, 0.0, 1.0), float(prob.value + problem.unserved.sum())
+
+
+def round_matching(problem: AssignmentProblem, x: np.ndarray) -> list[int]:
+    """The assignment of largest total x (min(n, m_Y) pairs)."""
+    rows, cols = linear_sum_assignment(-x)
+    return problem.assignment_from_pairs(rows, cols)
+
+
+class LpSolver:
+    """Assignment LP (cvxpy + Clarabel): a lower bound; the polytope is integral."""
+
+    name = "lp"
+    kind = "relaxed"
+    model = "robot_assignment"
+
+    def plan(self, problem: AssignmentProblem) -> Decision:
+        started = time.perf_counter()
+        trivial = empty_decision(problem, started)
+        if trivial is not None:
+            return trivial
+        x, value = _relaxation(problem, 0.0, "CLARABEL", {})
+        plan = round_matching(problem, x)
+        objective = problem.cost(plan)
+        bound = min(value, objective)
+        fractional = float(np.abs(x - np.rint(x)).max())
+        gap = abs(objective - bound) / max(abs(bound), 1e-9)
+        # The LP value bounds the optimum from below: a rounded plan that meets it is optimal.
+        status = "optimal" if gap <= OPTIMAL_GAP else "feasible"
+        return problem.decision(plan, status, started, bound=bound,
+                                info={"lp_value": value, "max_fractionality": fractional})
+
+
+class QpSolver:
+    """Quadratically regularised assignment (cvxpy + OSQP), rounded: a fast heuristic."""
+
+    name = "qp"
+    kind = "relaxed"
+    model = "robot_assignment"
+
+    def __init__(self, regularization: float = 0.05, eps: float = 1e-5):
+        """regularization: weight of |x|^2 / 2 (cost units; larger spreads x more);
+        eps: OSQP's absolute and relative tolerance."""
+        if regularization < 0:
+            raise ValueError("regularization must be >= 0")
+        self.regularization = float(regularization)
+        self.eps = float(eps)
+
+    def plan(self, problem: AssignmentProblem) -> Decision:
+        started = time.perf_counter()
+        trivial = empty_decision(problem, started)
+        if trivial is not None:
+            return trivial
+        x, value = _relaxation(problem, self.regularization, "OSQP",
+                               {"eps_abs": self.eps, "eps_rel": self.eps, "max_iter": 20000})
+        plan = round_matching(problem, x)
+        # OSQP's value is approximate and the regularised optimum is no proven bound on the
+        # assignment optimum, so the plan is reported as a heuristic one.
+        return problem.decision(plan, "heuristic", started,
+                                info={"qp_value": value,
+                                      "max_fractionality": float(np.abs(x - np.rint(x)).max())})
