@@ -126,7 +126,7 @@ def _benchmarks() -> dict[str, Path]:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    import runpy
+    import subprocess
 
     benches = _benchmarks()
     if not benches:
@@ -138,8 +138,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
             raise InputError(f"unknown benchmark {name!r}; available: {', '.join(benches)}",
                              field="bench")
     for name in names:
-        module = runpy.run_path(str(benches[name]))
-        module["main"](args.rest)
+        # A fresh interpreter per benchmark: no state or warm caches carried between them,
+        # and process pools inside a benchmark can pickle its functions.
+        done = subprocess.run([sys.executable, str(benches[name]), *args.rest], check=False)
+        if done.returncode != 0:
+            return done.returncode
     return 0
 
 

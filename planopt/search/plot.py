@@ -24,7 +24,7 @@ def plot_episode(result: RunResult, path) -> None:
 
     tr = result.trace
     ly, lx = tr["final_p"].shape
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 6), gridspec_kw={"width_ratios": [1.25, 1]})
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 6.6), gridspec_kw={"width_ratios": [1.25, 1]})
     im = ax.imshow(tr["final_p"], origin="lower", cmap="Greys", vmin=0, vmax=1,
                    extent=(-0.5, lx - 0.5, -0.5, ly - 0.5))
     fig.colorbar(im, ax=ax, fraction=0.046, pad=0.03, label="final target probability p")
@@ -54,7 +54,8 @@ def plot_episode(result: RunResult, path) -> None:
     ax.set_xlabel("x (cells)")
     ax.set_ylabel("y (cells)")
     ax.set_title(f"{result.scenario['name']}: {result.solver['name']}, seed {result.seed}")
-    ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=5, fontsize=8,
+              frameon=False)
 
     steps = tr["steps"]
     curve = capture_curve([c[0] for c in tr["captures"]], steps)

@@ -1,0 +1,72 @@
+"""Targets captured and false alarms per solver over seeds of a uav_search scenario.
+
+Run: planopt bench compare_search [--seeds 10] [--scenario FILE] [--set key=value ...]
+Prints mean, standard deviation and 95% CI half-width over the seeds for each solver.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _util import print_table  # noqa: E402
+
+from planopt.scenario import DEFAULT_SCENARIO, load_scenario  # noqa: E402
+from planopt.search.episode import run_episode  # noqa: E402
+
+SOLVERS = ["greedy", "greedy-no-potential", "greedy-no-coordination", "greedy-no-pheromone",
+           "greedy1", "sweep", "random"]
+
+
+def one_run(args: tuple[str, str, int, dict]) -> tuple[str, int, int, int, float]:
+    path, solver, seed, overrides = args
+    scenario = load_scenario(path, overrides={**overrides, "solver.name": solver, "seed": seed})
+    m = run_episode(scenario).metrics
+    return solver, seed, m["targets_captured"], m["false_alarms"], m["coverage"]
+
+
+def ci95(values: np.ndarray) -> float:
+    from scipy import stats
+
+    if len(values) < 2:
+        return float("nan")
+    return float(stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values)))
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(prog="planopt bench compare_search")
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--scenario", default=str(DEFAULT_SCENARIO))
+    parser.add_argument("--solvers", default=",".join(SOLVERS))
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="scenario override, e.g. world.map.confirm=0.99")
+    args = parser.parse_args(argv or [])
+    overrides = {k: yaml.safe_load(v) for k, v in (s.split("=", 1) for s in args.set)}
+    solvers = args.solvers.split(",")
+    jobs = [(args.scenario, s, seed, overrides) for s in solvers for seed in range(args.seeds)]
+    with ProcessPoolExecutor(args.jobs) as pool:
+        results = list(pool.map(one_run, jobs))
+    rows = []
+    for solver in solvers:
+        mine = [r for r in results if r[0] == solver]
+        cap = np.array([r[2] for r in mine], float)
+        fa = np.array([r[3] for r in mine], float)
+        cov = np.array([r[4] for r in mine], float)
+        rows.append([solver, f"{cap.mean():.2f} ± {ci95(cap):.2f}", f"{cap.std(ddof=1):.2f}",
+                     f"{fa.mean():.2f} ± {ci95(fa):.2f}", f"{fa.std(ddof=1):.2f}",
+                     f"{100 * cov.mean():.1f} %"])
+    title = (f"{Path(args.scenario).name}, {args.seeds} seeds"
+             + (f", overrides {overrides}" if overrides else ""))
+    print_table(title, ["solver", "captured (mean ± 95% CI)", "sd", "false alarms", "sd",
+                        "coverage"], rows)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

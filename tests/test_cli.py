@@ -1,0 +1,62 @@
+import json
+
+from planopt.cli import main
+from planopt.scenario import SCENARIO_DIR
+
+
+def test_solve_default_scenario_writes_json_and_plot(tmp_path, capsys):
+    out, png = tmp_path / "r.json", tmp_path / "r.png"
+    assert main(["solve", "--steps", "5", "--out", str(out), "--plot", str(png)]) == 0
+    data = json.loads(out.read_text())
+    assert data["schema"] == "planopt.result/1"
+    assert data["kind"] == "uav_search"
+    assert data["scenario"]["steps"] == 5
+    assert data["scenario"]["world"]["grid"] == [50, 50]
+    assert len(data["decisions"]) == 5
+    assert set(data["metrics"]) >= {"targets_captured", "false_alarms", "coverage",
+                                    "capture_steps"}
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "targets captured" in capsys.readouterr().out
+
+
+def test_outputs_are_not_overwritten_silently(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    out.write_text("keep me")
+    small = str(SCENARIO_DIR / "uav_search_small.yaml")
+    assert main(["solve", small, "--quiet", "--out", str(out)]) == 2
+    assert "pass --force" in capsys.readouterr().err
+    assert out.read_text() == "keep me"
+    assert main(["solve", small, "--quiet", "--out", str(out), "--force"]) == 0
+    assert json.loads(out.read_text())["scenario"]["name"] == "small"
+
+
+def test_steps_one_solves_the_first_window(tmp_path):
+    out = tmp_path / "r.json"
+    small = str(SCENARIO_DIR / "uav_search_small.yaml")
+    assert main(["solve", small, "--quiet", "--steps", "1", "--solver", "sweep",
+                 "--out", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert len(data["decisions"]) == 1
+    assert data["solver"]["name"] == "sweep"
+    assert len(data["decisions"][0]["plan"]) == 3           # one path per UAV
+    assert len(data["decisions"][0]["plan"][0]) == 3        # H = 3 cells each
+
+
+def test_unknown_solver_option_and_flag_errors(tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text("kind: uav_search\nsolver: {name: greedy, options: {depth: 3}}\n")
+    assert main(["solve", str(path), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "solver.options" in err and "depth" in err and "Traceback" not in err
+
+
+def test_solvers_lists_registered(capsys):
+    assert main(["solvers"]) == 0
+    out = capsys.readouterr().out
+    for name in ("greedy", "greedy1", "sweep", "random", "greedy-no-pheromone"):
+        assert name in out
+
+
+def test_validate_packaged_scenarios(capsys):
+    for path in sorted(SCENARIO_DIR.glob("*.yaml")):
+        assert main(["validate", str(path)]) == 0, path
