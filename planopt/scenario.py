@@ -13,7 +13,16 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from planopt.errors import InputError
 
@@ -267,7 +276,12 @@ class MachineLayoutSpec(_Spec):
 class AssignWorldSpec(_Spec):
     steps: int = Field(50, ge=1, le=100_000, description="T, steps per episode")
     robots: Annotated[int, Field(ge=1, le=10_000)] | list[tuple[float, float]] = 3
-    machines: MachineLayoutSpec | list[MachineSpec] = MachineLayoutSpec()
+    # A list is machines given one by one; anything else is read as a layout, so a mistake
+    # is reported against the form the user meant, not against both.
+    machines: Annotated[
+        Annotated[MachineLayoutSpec, Tag("Layout")] | Annotated[list[MachineSpec], Tag("List")],
+        Discriminator(lambda v: "List" if isinstance(v, list) else "Layout"),
+    ] = MachineLayoutSpec()
     reward: Literal["spread", "paper"] = "spread"
     priority_weight: NonNegative = Field(0.0, description="kappa: distance x (1 + kappa p_j)")
     machines_collide: bool = True
@@ -307,6 +321,9 @@ class AssignWorldSpec(_Spec):
 class AssignSolverSpec(_Spec):
     name: str = "hungarian"
     reassign_every: int = Field(0, ge=0, description="steps between assignments; 0 = once at t=0")
+    controller: Literal["direct", "avoid"] = Field(
+        "direct", description="how non-learned assigners drive robots: straight to the goal,"
+                              " or steering around other machines and robots")
     time_limit: float = Field(10.0, gt=0.0, description="seconds per decision")
     options: dict[str, Any] = Field(default_factory=dict)
 
@@ -411,6 +428,7 @@ def parse_scenario(raw: Any, source: str = "<scenario>",
 
     try:
         solvers.check_solver(scenario.solver.name, kind)
+        solvers.check_options(scenario.solver.name, kind, scenario.solver.options)
     except InputError as exc:
         raise exc.with_source(source) from None
     return scenario

@@ -143,6 +143,25 @@ def check_solver(name: str, model: str) -> None:
                          f" {', '.join(fitting)}", field="solver.name")
 
 
+def _check_option_names(cls: type, name: str, options: dict[str, Any],
+                        exclude=("time_limit", "seed")) -> None:
+    params = inspect.signature(cls).parameters
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return
+    allowed = [p for p in params if p not in exclude and params[p].kind not in (
+        inspect.Parameter.VAR_KEYWORD, inspect.Parameter.VAR_POSITIONAL)]
+    unknown = [k for k in options if k not in params]
+    if unknown:
+        raise InputError(f"unknown option {unknown[0]!r} for solver {name!r}; allowed: "
+                         f"{', '.join(allowed) or '(none)'}", field="solver.options")
+
+
+def check_options(name: str, model: str, options: dict[str, Any]) -> None:
+    """Raise InputError if ``options`` names a keyword the solver does not take (the
+    values are checked when the solver is built)."""
+    _check_option_names(_load_class(name, model), name, dict(options or {}))
+
+
 def make_solver(name: str, options: dict[str, Any] | None = None, *, model: str | None = None,
                 **common: Any) -> Solver:
     """Build a registered solver from its options.
@@ -156,12 +175,7 @@ def make_solver(name: str, options: dict[str, Any] | None = None, *, model: str 
     params = inspect.signature(cls).parameters
     takes_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
     options = dict(options or {})
-    allowed = [p for p in params if p not in common and params[p].kind not in (
-        inspect.Parameter.VAR_KEYWORD, inspect.Parameter.VAR_POSITIONAL)]
-    unknown = [k for k in options if k not in params and not takes_any]
-    if unknown:
-        raise InputError(f"unknown option {unknown[0]!r} for solver {name!r}; allowed: "
-                         f"{', '.join(allowed) or '(none)'}", field="solver.options")
+    _check_option_names(cls, name, options, exclude=common)
     kwargs = {k: v for k, v in common.items() if k in params or takes_any}
     kwargs.update(options)
     try:

@@ -2,26 +2,70 @@
 
 Under MPE physics a robot's next position is p + v dt whatever it does now, and its action
 a sets the velocity after that: v' = (1 - damping) v + 5 a dt. The controller picks the v'
-that closes half the remaining gap per step (no overshoot while unsaturated) and scales
-the action back into [-1, 1]^2 without turning it.
+that closes half the remaining gap per step (no overshoot while unsaturated), optionally
+adds a velocity that steers around obstacles (machines that are not the goal, other
+robots), and scales the action back into [-1, 1]^2 without turning it.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from planopt.assign.env import DAMPING, DT, MASS, SENSITIVITY
+from planopt.assign.env import DAMPING, DT, MACHINE_RADIUS, MASS, ROBOT_RADIUS, SENSITIVITY
 
-CLOSE_PER_STEP = 0.5  # share of the remaining distance to close each step
+CLOSE_PER_STEP = 0.5   # share of the remaining distance to close each step
+AVOID_MARGIN = 0.12    # start steering this far (arena units) before contact
+AVOID_SPEED = 1.5      # arena units / s at contact; MPE's top speed at full action is 2
+
+
+def steer_around(next_pos: np.ndarray, goal_pos: np.ndarray, obstacle_pos: np.ndarray,
+                 reach: float, active: np.ndarray | None = None) -> np.ndarray:
+    """Velocity (B, n, 2) away from and around obstacles within ``reach + AVOID_MARGIN``.
+
+    next_pos, goal_pos (B, n, 2); obstacle_pos (B, k, 2); reach: centre distance at contact;
+    active (B, n, k) bool picks which obstacles each robot avoids. The push grows linearly
+    from 0 at the margin to AVOID_SPEED at contact; half of it is sideways, towards the
+    goal's side, so a robot slides around an obstacle on its straight line instead of
+    stopping in front of it.
+    """
+    delta = next_pos[:, :, None, :] - obstacle_pos[:, None, :, :]      # (B, n, k, 2)
+    dist = np.sqrt(np.sum(delta * delta, axis=-1))
+    weight = np.clip((reach + AVOID_MARGIN - dist) / AVOID_MARGIN, 0.0, 1.0)
+    if active is not None:
+        weight = np.where(active, weight, 0.0)
+    away = delta / np.where(dist > 0, dist, np.inf)[..., None]
+    side = np.stack([-away[..., 1], away[..., 0]], axis=-1)
+    to_goal = (goal_pos - next_pos)[:, :, None, :]
+    # Only obstacles ahead (towards the goal) matter; one behind is being left anyway.
+    weight = np.where(np.sum(away * to_goal, axis=-1) < 0, weight, 0.0)
+    flip = np.where(np.sum(side * to_goal, axis=-1) < 0, -1.0, 1.0)
+    push = away + 0.5 * flip[..., None] * side
+    return AVOID_SPEED * np.sum(weight[..., None] * push, axis=2)
 
 
 def go_to_goal(robot_pos: np.ndarray, robot_vel: np.ndarray, goal_pos: np.ndarray,
-               close_per_step: float = CLOSE_PER_STEP) -> np.ndarray:
-    """Actions (..., n, 2) in [-1, 1] driving robots at robot_pos / robot_vel (..., n, 2)
-    to goal_pos (..., n, 2) and holding them there (a robot whose goal is its own position
-    brakes)."""
+               machine_pos: np.ndarray | None = None, goal_machine: np.ndarray | None = None,
+               avoid_robots: bool = False, close_per_step: float = CLOSE_PER_STEP) -> np.ndarray:
+    """Actions (B, n, 2) in [-1, 1] driving robots at robot_pos / robot_vel (B, n, 2) to
+    goal_pos (B, n, 2) and holding them there (a robot whose goal is its own position brakes).
+
+    With ``machine_pos`` (B, m, 2) the robots steer around machines, except each one's own
+    ``goal_machine`` (B, n) index (-1 = none); ``avoid_robots`` steers around each other.
+    """
     next_pos = robot_pos + robot_vel * DT
     wanted_vel = close_per_step * (goal_pos - next_pos) / DT
+    if machine_pos is not None:
+        m = machine_pos.shape[1]
+        active = None
+        if goal_machine is not None:
+            active = np.asarray(goal_machine)[..., None] != np.arange(m)
+        wanted_vel = wanted_vel + steer_around(next_pos, goal_pos, machine_pos,
+                                               ROBOT_RADIUS + MACHINE_RADIUS, active)
+    if avoid_robots:
+        n = robot_pos.shape[1]
+        others = np.broadcast_to(~np.eye(n, dtype=bool), (robot_pos.shape[0], n, n))
+        wanted_vel = wanted_vel + steer_around(next_pos, goal_pos, next_pos, 2 * ROBOT_RADIUS,
+                                               others)
     action = (wanted_vel - (1.0 - DAMPING) * robot_vel) * MASS / (SENSITIVITY * DT)
     peak = np.max(np.abs(action), axis=-1, keepdims=True)
     return action / np.maximum(peak, 1.0)

@@ -1,0 +1,180 @@
+"""Run a robot_assignment scenario: episodes, assignment decisions, metrics, summary, plot.
+
+All episodes of a scenario run as one batch of the env. At t = 0 (and every
+``reassign_every`` steps, if > 0) the solver assigns each episode's robots to tasks; the
+go-to-goal controller then drives each robot to its machine (an unassigned robot holds
+where it was). A solver with an ``act(obs, assignment) -> actions (B, n, 2)`` method (a
+learned policy) drives the robots itself instead.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from planopt.assign.controller import go_to_goal, goals_from_assignment
+from planopt.assign.env import MACHINE_RADIUS, ROBOT_RADIUS, JobShopEnv
+from planopt.assign.exact import hungarian_assignment
+from planopt.assign.problem import problem_from_env
+from planopt.progress import NULL_TRACKER, Tracker, track
+from planopt.results import RunResult, decision_timing
+from planopt.scenario import RobotAssignmentScenario, scenario_dict
+from planopt.solvers import Solver, make_solver, solver_info
+
+MODEL = "robot_assignment"
+# A needing machine is served once a robot touches it (centres this close).
+SERVICE_RADIUS = ROBOT_RADIUS + MACHINE_RADIUS
+OPTIMAL_TOLERANCE = 1e-9  # relative: a decision this close to the optimum counts as optimal
+
+# metric name -> (summary label, format)
+METRICS = {
+    "episode_return": ("episode return", "{:.2f}"),
+    "assignment_cost": ("assignment cost (first decision)", "{:.4f}"),
+    "assignment_gap": ("gap to optimal assignment", "{:.2%}"),
+    "optimal_assignment_rate": ("optimal assignment rate", "{:.1%}"),
+    "service_time": ("priority-weighted service time (steps)", "{:.1f}"),
+    "distance_travelled": ("distance travelled (arena units)", "{:.2f}"),
+    "penalties": ("penalties (non-needing machine contacts)", "{:.1f}"),
+    "collisions": ("collisions (robot pairs in contact)", "{:.1f}"),
+}
+
+
+def make_assign_solver(scenario: RobotAssignmentScenario) -> Solver:
+    return make_solver(scenario.solver.name, scenario.solver.options, model=MODEL,
+                       time_limit=scenario.solver.time_limit, seed=scenario.seed)
+
+
+def decision_steps(steps: int, reassign_every: int) -> list[int]:
+    """The env steps at which the robots are (re)assigned."""
+    return list(range(0, steps, reassign_every)) if reassign_every > 0 else [0]
+
+
+def ci95(values: np.ndarray) -> float | None:
+    """Half-width of the 95 % confidence interval of the mean (Student t); None for one value."""
+    from scipy import stats
+
+    values = np.asarray(values, dtype=float)
+    if values.size < 2:
+        return None
+    return float(stats.t.ppf(0.975, values.size - 1) * values.std(ddof=1) / np.sqrt(values.size))
+
+
+def run_episodes(scenario: RobotAssignmentScenario, solver: Solver | None = None,
+                 tracker: Tracker = NULL_TRACKER) -> RunResult:
+    """Simulate ``scenario.episodes`` episodes of ``world.steps`` steps with the solver."""
+    started = time.perf_counter()
+    solver = solver or make_assign_solver(scenario)
+    world = scenario.world
+    episodes, steps = scenario.episodes, world.steps
+    env = JobShopEnv(world, batch=episodes, seed=scenario.seed)
+    obs = env.reset()
+    n, needing = env.n_robots, env.needs.copy()
+    machine_pos, priority = env.machine_pos.copy(), env.priority.copy()
+    when = set(decision_steps(steps, scenario.solver.reassign_every))
+    assignment = np.full((episodes, n), -1)
+    goals = env.robot_pos.copy()
+    decisions: list[dict[str, Any]] = []
+    first_cost = np.zeros(episodes)
+    first_gap = np.zeros(episodes)
+    optimal_hits = np.zeros(episodes)
+    rounds = 0
+    trajectory = [env.robot_pos.copy()]
+    rewards = np.zeros((steps, episodes))
+    totals = {key: np.zeros(episodes) for key in ("distance", "machine_contacts", "collisions")}
+    served_at = np.full(needing.shape, float(steps))  # steps until served; T if never
+    acts = getattr(solver, "act", None)
+    avoid = scenario.solver.controller == "avoid"
+    for t in range(steps):
+        if t in when:
+            rounds += 1
+            for e in range(episodes):
+                problem = problem_from_env(env, e, scenario.solver.time_limit)
+                decision = solver.plan(problem)
+                best = problem.cost(hungarian_assignment(problem))
+                gap = (decision.objective - best) / max(abs(best), 1e-9)
+                optimal_hits[e] += gap <= OPTIMAL_TOLERANCE
+                if t == 0:
+                    first_cost[e], first_gap[e] = decision.objective, gap
+                record = decision.to_json(t)
+                record["episode"] = e
+                decisions.append(record)
+                assignment[e] = decision.plan
+                tracker.advance(1)
+            goals = goals_from_assignment(env.robot_pos, env.machine_pos, assignment)
+        if acts is not None:
+            actions = acts(obs, assignment)
+        else:
+            if avoid:
+                actions = go_to_goal(env.robot_pos, env.robot_vel, goals, env.machine_pos,
+                                     assignment, avoid_robots=True)
+            else:
+                actions = go_to_goal(env.robot_pos, env.robot_vel, goals)
+        obs, reward, _, info = env.step(actions)
+        rewards[t] = reward
+        for key in totals:
+            totals[key] += info[key]
+        dist = np.linalg.norm(env.robot_pos[:, :, None, :] - env.machine_pos[:, None, :, :],
+                              axis=-1).min(axis=1)                             # (B, m)
+        newly = needing & (dist < SERVICE_RADIUS) & (served_at == steps)
+        served_at[newly] = t + 1
+        trajectory.append(env.robot_pos.copy())
+        tracker.advance(1, f"mean return so far {rewards[:t + 1].sum(axis=0).mean():.2f}")
+    per_episode = {
+        "episode_return": rewards.sum(axis=0),
+        "assignment_cost": first_cost,
+        "assignment_gap": first_gap,
+        "optimal_assignment_rate": optimal_hits / rounds,
+        "service_time": np.sum(np.where(needing, priority * served_at, 0.0), axis=1),
+        "distance_travelled": totals["distance"],
+        "penalties": totals["machine_contacts"],
+        "collisions": totals["collisions"],
+    }
+    metrics: dict[str, Any] = {k: float(np.mean(v)) for k, v in per_episode.items()}
+    metrics["ci95"] = {k: ci95(v) for k, v in per_episode.items()}
+    metrics["episodes"] = episodes
+    metrics["statuses"] = {s: sum(d["status"] == s for d in decisions)
+                           for s in sorted({d["status"] for d in decisions})}
+    metrics["per_episode"] = {k: [float(x) for x in v] for k, v in per_episode.items()}
+    total_s = time.perf_counter() - started
+    info = solver_info(scenario.solver.name, MODEL)
+    trace = {"trajectory": np.array(trajectory), "machine_pos": machine_pos, "needs": needing,
+             "priority": priority, "rewards": rewards,
+             "first_plan": [d["plan"] for d in decisions if d["step"] == 0]}
+    return RunResult(kind=MODEL, scenario=scenario_dict(scenario),
+                     solver={"name": scenario.solver.name, "kind": info.kind,
+                             "options": dict(scenario.solver.options)},
+                     seed=scenario.seed, metrics=metrics, decisions=decisions,
+                     timing=decision_timing(decisions, total_s), trace=trace)
+
+
+def run_scenario(scenario: RobotAssignmentScenario, quiet: bool = False) -> RunResult:
+    rounds = len(decision_steps(scenario.world.steps, scenario.solver.reassign_every))
+    total = rounds * scenario.episodes + scenario.world.steps
+    with track(total, f"{scenario.solver.name} on {scenario.name}", quiet) as tracker:
+        return run_episodes(scenario, tracker=tracker)
+
+
+def summary_rows(result: RunResult) -> list[tuple[str, str]]:
+    m = result.metrics
+    rows = [("episodes", str(m["episodes"]))]
+    for key, (label, fmt) in METRICS.items():
+        half = m["ci95"][key]
+        text = fmt.format(m[key])
+        if half is not None:
+            text += " ± " + fmt.format(half)
+        rows.append((label + (" (mean ± 95% CI)" if half is not None else ""), text))
+    statuses = ", ".join(f"{k} {v}" for k, v in m["statuses"].items())
+    rows += [("decisions", f"{len(result.decisions)} ({statuses})"),
+             ("decision time median / max",
+              f"{1e3 * result.timing['decision_s']['median']:.2f} /"
+              f" {1e3 * result.timing['decision_s']['max']:.2f} ms"),
+             ("wall time", f"{result.timing['total_s']:.2f} s")]
+    return rows
+
+
+def plot_result(result: RunResult, path) -> None:
+    from planopt.assign.plot import plot_episode
+
+    plot_episode(result, path)

@@ -1,0 +1,87 @@
+"""The episode picture (paper Figs. 4 and 6): robot trajectories among the machines, needing
+machines shaded by priority, and the team reward per step over all episodes."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from planopt.assign.env import MACHINE_RADIUS, ROBOT_RADIUS
+from planopt.results import RunResult, atomic_write_bytes
+
+ROBOT_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown",
+                 "tab:pink", "tab:olive", "tab:cyan", "tab:red", "tab:gray")
+
+
+def plot_episode(result: RunResult, path, episode: int = 0) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
+
+    tr = result.trace
+    traj = tr["trajectory"][:, episode]                      # (T + 1, n, 2)
+    machines, needs = tr["machine_pos"][episode], tr["needs"][episode]
+    priority = tr["priority"][episode]
+    plan = tr["first_plan"][episode] if tr["first_plan"] else []
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 6), gridspec_kw={"width_ratios": [1.2, 1]})
+    cmap = plt.get_cmap("Reds")
+    top = max(float(priority.max()), 1e-9)
+    for j, (x, y) in enumerate(machines):
+        if needs[j]:
+            colour = cmap(0.25 + 0.75 * priority[j] / top)
+            ax.add_patch(plt.Rectangle((x - 0.06, y - 0.06), 0.12, 0.12, color=colour, ec="k",
+                                       zorder=2))
+            ax.annotate(f"{priority[j]:.2f}", (x, y), xytext=(0, 10), textcoords="offset points",
+                        ha="center", fontsize=8)
+        else:
+            ax.add_patch(plt.Rectangle((x - 0.06, y - 0.06), 0.12, 0.12, fc="lightgrey",
+                                       ec="grey", zorder=2))
+        ax.add_patch(Circle((x, y), MACHINE_RADIUS, fill=False, ec="k", lw=0.5, zorder=3))
+    for i in range(traj.shape[1]):
+        colour = ROBOT_COLOURS[i % len(ROBOT_COLOURS)]
+        ax.plot(traj[:, i, 0], traj[:, i, 1], "-", color=colour, lw=1.5, zorder=4,
+                label=f"robot {i}" if traj.shape[1] <= 10 else None)
+        ax.plot(*traj[0, i], "o", color=colour, ms=5, mec="k", zorder=5)
+        ax.add_patch(Circle(traj[-1, i], ROBOT_RADIUS, color=colour, alpha=0.25, zorder=3))
+        if i < len(plan) and plan[i] >= 0:
+            ax.plot([traj[0, i, 0], machines[plan[i], 0]], [traj[0, i, 1], machines[plan[i], 1]],
+                    ":", color=colour, lw=0.8, zorder=3)
+    reach = max(1.05, float(np.abs(traj).max()) + ROBOT_RADIUS)
+    ax.set_xlim(-reach, reach)
+    ax.set_ylim(-reach, reach)
+    ax.set_aspect("equal")
+    ax.add_patch(plt.Rectangle((-1, -1), 2, 2, fill=False, ec="k", ls="--", lw=0.6))
+    ax.set_xlabel("x (arena units)")
+    ax.set_ylabel("y")
+    ax.set_title(f"{result.scenario['name']}: {result.solver['name']}, seed {result.seed},"
+                 f" episode {episode}\nred: needing machines (darker = higher priority),"
+                 " grey: not needing, dotted: first assignment", fontsize=9)
+    if traj.shape[1] <= 10:
+        ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
+
+    rewards = tr["rewards"]                                  # (T, episodes)
+    steps = np.arange(1, rewards.shape[0] + 1)
+    mean = rewards.mean(axis=1)
+    ax2.plot(steps, mean, color="tab:blue", label=f"mean over {rewards.shape[1]} episodes")
+    if rewards.shape[1] > 1:
+        from scipy import stats
+
+        half = stats.t.ppf(0.975, rewards.shape[1] - 1) * rewards.std(axis=1, ddof=1) / np.sqrt(
+            rewards.shape[1])
+        ax2.fill_between(steps, mean - half, mean + half, color="tab:blue", alpha=0.2,
+                         label="95% CI")
+    ax2.set_xlabel("step")
+    ax2.set_ylabel("team reward per step")
+    m = result.metrics
+    ax2.set_title(f"episode return {m['episode_return']:.2f}, assignment cost"
+                  f" {m['assignment_cost']:.3f}", fontsize=9)
+    ax2.grid(alpha=0.3)
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
