@@ -1,0 +1,102 @@
+"""Run keys and the per-run files under ``OUT/runs/``.
+
+A run's key hashes its validated scenario (solver, options and seed included), the planopt
+version, and the bytes of any file an option names (a checkpoint), so a changed input is a
+new run. A finished run is two files written atomically: ``KEY.trace.json.gz`` (plot data)
+first, then ``KEY.json`` (the planopt.result/1 record); the JSON's presence marks it done.
+"""
+
+from __future__ import annotations
+
+import gzip
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planopt import __version__
+from planopt.results import atomic_write_bytes, dumps
+
+RUNS_DIR = "runs"
+
+
+def _file_digests(options: dict[str, Any]) -> dict[str, str]:
+    out = {}
+    for key, value in sorted(options.items()):
+        if isinstance(value, str) and len(value) < 4096 and Path(value).is_file():
+            out[key] = hashlib.sha256(Path(value).read_bytes()).hexdigest()
+    return out
+
+
+def run_key(scenario: dict[str, Any]) -> str:
+    """16 hex digits identifying a run (scenario incl. solver and seed, version, files)."""
+    payload = {"planopt_version": __version__, "scenario": scenario,
+               "files": _file_digests(scenario.get("solver", {}).get("options") or {})}
+    text = json.dumps(payload, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def encode_trace(value: Any) -> Any:
+    """JSON-ready copy of a trace: arrays become {"__array__": data, "dtype": ...}."""
+    if isinstance(value, np.ndarray):
+        return {"__array__": value.tolist(), "dtype": value.dtype.str, "shape": value.shape}
+    if isinstance(value, dict):
+        return {k: encode_trace(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [encode_trace(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def decode_trace(value: Any) -> Any:
+    if isinstance(value, dict):
+        if "__array__" in value:
+            return np.array(value["__array__"], dtype=value["dtype"]).reshape(value["shape"])
+        return {k: decode_trace(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [decode_trace(v) for v in value]
+    return value
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """A finished run: its result JSON (planopt.result/1) and its decoded trace."""
+
+    key: str
+    result: dict[str, Any]
+    trace: dict[str, Any]
+
+
+class RunCache:
+    """The finished runs of one report folder."""
+
+    def __init__(self, out_dir: str | Path):
+        self.dir = Path(out_dir) / RUNS_DIR
+
+    def _paths(self, key: str) -> tuple[Path, Path]:
+        return self.dir / f"{key}.json", self.dir / f"{key}.trace.json.gz"
+
+    def has(self, key: str) -> bool:
+        result, trace = self._paths(key)
+        return result.is_file() and trace.is_file()
+
+    def load(self, key: str) -> RunRecord:
+        result, trace = self._paths(key)
+        return RunRecord(key=key, result=json.loads(result.read_text()),
+                         trace=decode_trace(json.loads(gzip.decompress(trace.read_bytes()))))
+
+    def store(self, key: str, result: dict[str, Any], trace_json: Any) -> None:
+        """Write one run; ``trace_json`` is already encoded (``encode_trace``)."""
+        result_path, trace_path = self._paths(key)
+        # mtime=0: the same trace gives the same bytes.
+        atomic_write_bytes(trace_path, gzip.compress(
+            json.dumps(trace_json, separators=(",", ":")).encode(), mtime=0))
+        atomic_write_bytes(result_path, dumps(result).encode())
+
+    def drop(self, key: str) -> None:
+        for path in self._paths(key):
+            path.unlink(missing_ok=True)

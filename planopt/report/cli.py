@@ -1,0 +1,85 @@
+"""``planopt report SUITE.yaml --out DIR``: run a suite, write its CSVs, figures and pages."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+from planopt.errors import InputError
+from planopt.report.backends import BACKENDS
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="planopt report",
+        description="Run every scenario x solver x seed of a suite (cached: a rerun runs only"
+                    " what is missing) and write results.csv, timing.csv, report.md and a"
+                    " self-contained report.html.")
+    parser.add_argument("suite", help="suite YAML (see scenarios/suites/)")
+    parser.add_argument("--out", help="report folder (default: reports/<suite name>)")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                        help="parallel runs (default: one per core); on Ray, the local"
+                             " cluster's CPUs")
+    parser.add_argument("--backend", choices=BACKENDS, default="local",
+                        help="local process pool, or Ray (pip install 'planopt[ray]')")
+    parser.add_argument("--address", help="Ray cluster address (with --backend ray); default:"
+                                          " start a local Ray with --jobs CPUs")
+    parser.add_argument("--fresh", action="store_true",
+                        help="recompute every run, ignoring (and replacing) cached ones")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(argv)
+    if args.jobs < 1:
+        raise InputError(f"must be at least 1, got {args.jobs}", field="--jobs")
+    if args.address and args.backend != "ray":
+        raise InputError("--address needs --backend ray", field="--address")
+
+    from planopt.report.compose import RunInfo, build
+    from planopt.report.document import to_markdown
+    from planopt.report.html import to_html
+    from planopt.report.runner import run_suite
+    from planopt.report.suite import load_suite
+    from planopt.report.tables import results_table, timing_table, write_csv
+    from planopt.results import atomic_write_bytes
+
+    suite = load_suite(args.suite)   # every input problem surfaces here, before any run
+    out = Path(args.out or Path("reports") / suite.name)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out} exists and is not a folder", field="--out")
+    started = time.perf_counter()
+    started_utc = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M")
+    try:
+        run = run_suite(suite, out, backend=args.backend, jobs=args.jobs,
+                        address=args.address, fresh=args.fresh, quiet=args.quiet)
+    except KeyboardInterrupt:
+        done = len(list((out / "runs").glob("*.json"))) if (out / "runs").is_dir() else 0
+        print(f"interrupted: {done} finished runs are kept in {out / 'runs'}; the same"
+              " command finishes the rest", file=sys.stderr)
+        raise
+    outcomes = list(run.outcomes)
+    write_csv(out / "results.csv", *results_table(outcomes))
+    write_csv(out / "timing.csv", *timing_table(outcomes))
+    info = RunInfo(command="planopt report " + shlex.join(argv), backend=args.backend,
+                   jobs=args.jobs, address=args.address, started_utc=started_utc,
+                   wall_s=time.perf_counter() - started)
+    blocks = build(suite, run, info, out)
+    atomic_write_bytes(out / "report.md", to_markdown(blocks).encode())
+    atomic_write_bytes(out / "report.html", to_html(blocks, suite.title, out).encode())
+    if not args.quiet:
+        print(f"wrote {out}/report.md, report.html, results.csv ({len(outcomes)} rows),"
+              f" timing.csv: {run.ran} run now, {run.cached} cached, {run.failed} failed,"
+              f" {time.perf_counter() - started:.1f} s")
+    if run.failed:
+        print(f"error: {run.failed} runs failed; see 'Failed runs' in {out}/report.md",
+              file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,155 @@
+"""The report's content: header (command, machine, versions, seeds), tables and figures."""
+
+from __future__ import annotations
+
+import os
+import platform
+from dataclasses import dataclass
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+from planopt import __version__
+from planopt.report import figures
+from planopt.report.document import Block, Code, Heading, Paragraph, Table
+from planopt.report.runner import SuiteRun
+from planopt.report.suite import Suite
+from planopt.report.tables import groups, summary_blocks, window_table
+from planopt.report.training import training_curve
+from planopt.solvers import solver_info
+
+PACKAGES = ("numpy", "scipy", "ortools", "cvxpy", "clarabel", "osqp", "pydantic", "matplotlib",
+            "torch", "pettingzoo", "ray")
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """How the report was made, for its header."""
+
+    command: str
+    backend: str
+    jobs: int
+    address: str | None
+    started_utc: str
+    wall_s: float
+
+
+def _cpu() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def versions() -> str:
+    out = [f"planopt {__version__}", f"python {platform.python_version()}"]
+    for name in PACKAGES:
+        try:
+            out.append(f"{name} {version(name)}")
+        except PackageNotFoundError:
+            pass
+    return ", ".join(out)
+
+
+def header(suite: Suite, run: SuiteRun, info: RunInfo) -> list[Block]:
+    where = (f"Ray at {info.address}" if info.backend == "ray" and info.address else
+             f"{info.backend} backend, {info.jobs} worker{'s' if info.jobs != 1 else ''}"
+             " (one thread each)")
+    lines = [
+        f"**Command:** `{info.command}`",
+        f"**Generated:** {info.started_utc} UTC, in {info.wall_s:.0f} s ({where});"
+        f" {len(suite.runs)} runs: {run.ran} run now, {run.cached} from the cache"
+        + (f", **{run.failed} failed**" if run.failed else ""),
+        f"**Machine:** {_cpu()}, {os.cpu_count()} cores, {platform.system()}"
+        f" {platform.release()} ({platform.machine()})",
+        f"**Versions:** {versions()}",
+        f"**Seeds:** {', '.join(map(str, suite.seeds))}",
+        f"**Suite:** `{suite.path}`",
+    ]
+    blocks: list[Block] = [Heading(1, suite.title)]
+    if suite.description:
+        blocks.append(Paragraph(suite.description.strip()))
+    blocks.append(Paragraph("  \n".join(lines)))
+    return blocks
+
+
+def solver_table(suite: Suite) -> Table:
+    rows, seen = [], set()
+    for spec in suite.runs:
+        key = (spec.kind, spec.solver_label)
+        if key in seen:
+            continue
+        seen.add(key)
+        info = solver_info(spec.solver_name, spec.kind)
+        options = spec.scenario["solver"].get("options") or {}
+        rows.append((spec.solver_label, info.kind, spec.kind,
+                     ", ".join(f"{k}={v}" for k, v in options.items()) or "–", info.summary))
+    return Table(header=("solver", "kind", "model", "options", "what it is"), rows=tuple(rows))
+
+
+def build(suite: Suite, run: SuiteRun, info: RunInfo, out_dir: Path) -> list[Block]:
+    """Every block of the report; figures are written into ``out_dir`` on the way."""
+    outcomes = list(run.outcomes)
+    palette = figures.Palette(list(dict.fromkeys(o.spec.solver_label for o in outcomes)))
+    blocks = header(suite, run, info)
+    blocks += [Heading(2, "Solvers"), solver_table(suite)]
+    blocks += [Heading(2, "Results"),
+               Paragraph("Every run is one scenario x solver x seed; `results.csv` has a row per"
+                         " run, `timing.csv` its wall-clock times, `runs/KEY.json` its full"
+                         " result. uav_search: mean window J is the objective of DESIGN 3.4 at"
+                         " each window; robot_assignment: the gap is the first decision's cost"
+                         " over the optimal assignment's, minus 1.")]
+    blocks += summary_blocks(suite.scenarios, outcomes)
+    by_group = groups(outcomes)
+    first_seed = suite.seeds[0]
+    figure_blocks: list[Block] = []
+    for n, label in enumerate(suite.scenarios):
+        by_solver = {s: g for (sc, s), g in by_group.items() if sc == label}
+        kind = next(iter(by_solver.values()))[0].spec.kind
+        drawn = []
+        if kind == "uav_search":
+            seed = min(o.spec.seed for g in by_solver.values() for o in g)
+            drawn += [figures.capture_curves(label, by_solver, palette, out_dir,
+                                             f"capture_{n}.png"),
+                      figures.trajectories(label, by_solver, seed if seed is not None
+                                           else first_seed, out_dir, f"trajectories_{n}.png"),
+                      figures.window_curves(label, by_solver, palette, out_dir,
+                                            f"windows_{n}.png")]
+        else:
+            drawn.append(figures.assign_bars(label, by_solver, palette, out_dir,
+                                             f"jobshop_{n}.png"))
+        drawn = [d for d in drawn if d is not None]
+        if drawn:
+            figure_blocks += [Heading(3, label), *drawn]
+    blocks.append(Heading(2, "Figures"))
+    blocks += figure_blocks
+    windows = window_table(outcomes)
+    blocks += [Heading(2, "Exact and relaxed solvers, per decision window")]
+    blocks.append(windows if windows is not None else
+                  Paragraph("No solver in this suite reports bounds."))
+    prof = figures.profile(outcomes, palette, out_dir, "profile.png")
+    if prof is not None:
+        blocks += [Heading(2, "Decision time"), prof]
+    curves = [c for c in (training_curve(t) for t in suite.training) if c is not None]
+    if suite.training:
+        blocks.append(Heading(2, "Training"))
+        fig = figures.training_curves(curves, out_dir, "training.png")
+        if fig is not None:
+            blocks.append(fig)
+        missing = [t.label for t in suite.training if not t.files]
+        if missing:
+            blocks.append(Paragraph(f"No training logs found for: {', '.join(missing)}."))
+    failed = [o for o in outcomes if o.error]
+    if failed:
+        blocks.append(Heading(2, "Failed runs"))
+        for o in failed:
+            blocks += [Paragraph(f"**{o.spec.scenario_label} / {o.spec.solver_label} / seed"
+                                 f" {o.spec.seed}** (run `{o.key}`):"), Code(o.error)]
+    blocks += [Heading(2, "Reproducing"),
+               Paragraph(f"Run the command above from the repository root. Finished runs are"
+                         f" cached in `runs/` by a hash of scenario, solver, seed and planopt"
+                         f" version ({__version__}); a rerun computes only what is missing"
+                         f" (`--fresh` recomputes all).")]
+    return blocks

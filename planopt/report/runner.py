@@ -1,0 +1,79 @@
+"""Run a suite: reuse cached runs, run the rest on a backend, store each as it finishes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from planopt.progress import track
+from planopt.report.backends import run_tasks
+from planopt.report.cache import RunCache, RunRecord, run_key
+from planopt.report.suite import RunSpec, Suite
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """A suite run's fate: a record (computed now or cached), or the error it failed with."""
+
+    spec: RunSpec
+    key: str
+    record: RunRecord | None
+    cached: bool
+    error: str | None = None
+    wall_s: float | None = None
+
+
+@dataclass(frozen=True)
+class SuiteRun:
+    outcomes: tuple[Outcome, ...]
+    ran: int
+    cached: int
+    failed: int
+
+
+def run_suite(suite: Suite, out_dir: str | Path, *, backend: str = "local", jobs: int = 2,
+              address: str | None = None, fresh: bool = False,
+              quiet: bool = False) -> SuiteRun:
+    """Every run of ``suite``; those in ``OUT/runs`` already are read back unless ``fresh``.
+
+    Each finished run is written before the next result is awaited, so an interrupted
+    report keeps all that finished and a rerun starts only the rest. Failed runs are not
+    stored (a rerun tries them again).
+    """
+    cache = RunCache(out_dir)
+    keys = [run_key(spec.scenario) for spec in suite.runs]
+    todo: dict[str, dict[str, Any]] = {}
+    for spec, key in zip(suite.runs, keys, strict=True):
+        if (fresh or not cache.has(key)) and key not in todo:
+            todo[key] = spec.scenario
+    fresh_results: dict[str, dict[str, Any]] = {}
+    labels = {key: f"{s.scenario_label}/{s.solver_label}/seed {s.seed}"
+              for s, key in zip(suite.runs, keys, strict=True)}
+    cached_count = len(set(keys) - set(todo))
+    description = f"{len(todo)} runs ({cached_count} cached)"
+    with track(len(todo), description, quiet or not todo) as tracker:
+        def on_done(payload: dict[str, Any]) -> None:
+            key = payload["key"]
+            if payload["error"] is None:
+                cache.store(key, payload["result"], payload["trace"])
+            fresh_results[key] = payload
+            status = "failed" if payload["error"] else f"{payload['wall_s']:.1f} s"
+            tracker.advance(1, f"{labels[key]} {status}")
+
+        run_tasks(list(todo.items()), backend, jobs, address, on_done)
+    outcomes = []
+    for spec, key in zip(suite.runs, keys, strict=True):
+        payload = fresh_results.get(key)
+        if payload is not None and payload["error"] is not None:
+            outcomes.append(Outcome(spec, key, None, cached=False, error=payload["error"],
+                                    wall_s=payload["wall_s"]))
+        elif payload is not None:
+            # Read back what was stored, so a fresh run and a cached one look the same.
+            outcomes.append(Outcome(spec, key, cache.load(key), cached=False,
+                                    wall_s=payload["wall_s"]))
+        else:
+            outcomes.append(Outcome(spec, key, cache.load(key), cached=True))
+    return SuiteRun(outcomes=tuple(outcomes), ran=len(todo) - sum(
+        1 for p in fresh_results.values() if p["error"]), cached=cached_count,
+        failed=sum(1 for p in fresh_results.values() if p["error"]))

@@ -1,0 +1,310 @@
+"""Suite YAML -> validated run specs (one per scenario x solver x seed), checked up front.
+
+A suite names scenarios (files or inline mappings, with dotted overrides), the solvers to
+run on each (by model, or per scenario; ``all`` = every registered solver of the model),
+the seeds, and optionally training logs to draw. Everything is validated before any run
+starts: an unknown scenario file, solver, solver option or field is an InputError naming
+the suite file and the field (exit 2).
+"""
+
+from __future__ import annotations
+
+import glob
+import inspect
+from dataclasses import dataclass
+from importlib import import_module
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from planopt.errors import InputError
+from planopt.scenario import SCENARIO_DIR, parse_scenario, scenario_dict
+from planopt.solvers import MODELS, solver_info, solver_keys
+
+# Constructor options that set a solver's thread count. Where a solver has one and the suite
+# leaves it unset, each run gets 1: runs already fill every core, one per worker.
+THREAD_OPTIONS = ("workers", "num_workers", "threads")
+SeedList = list[Annotated[int, Field(ge=0)]]
+
+
+class _Spec(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class SolverEntry(_Spec):
+    """A solver with its options; ``label`` tells apart two entries of one solver."""
+
+    name: str
+    label: str | None = None
+    options: dict[str, Any] | None = None
+    time_limit: float | None = Field(None, gt=0.0, description="seconds per decision")
+
+
+SolverList = Literal["all"] | list[str | SolverEntry]
+
+
+class ScenarioEntry(_Spec):
+    scenario: str | dict[str, Any] = Field(
+        description="a scenario file (relative to the suite file, or a packaged scenario's"
+                    " name) or an inline scenario mapping")
+    label: str | None = None
+    overrides: dict[str, Any] = Field(default_factory=dict,
+                                      description="dotted keys, as `planopt solve` flags")
+    solvers: SolverList | None = None
+    exclude: list[str] = Field(default_factory=list, description="names dropped from `all`")
+    seeds: Annotated[int, Field(ge=1)] | SeedList | None = None
+
+
+class TrainingEntry(_Spec):
+    """Training logs (CSV) of one algorithm, one file per seed, drawn as mean and 95 % band."""
+
+    label: str
+    logs: str | list[str] = Field(description="glob(s) relative to the suite file")
+    x: str = "episode"
+    y: str | None = Field(None, description="column to draw (default: the first of"
+                                            " eval_return, return, episode_return)")
+
+
+class SuiteSpec(_Spec):
+    name: str
+    title: str | None = None
+    description: str | None = None
+    seeds: Annotated[int, Field(ge=1)] | SeedList = 3
+    solvers: dict[Literal["uav_search", "robot_assignment"], SolverList] = Field(
+        default_factory=dict)
+    scenarios: list[ScenarioEntry] = Field(min_length=1)
+    training: list[TrainingEntry] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _seeds_unique(self) -> SuiteSpec:
+        if isinstance(self.seeds, list) and len(set(self.seeds)) != len(self.seeds):
+            raise ValueError("seeds must be distinct")
+        return self
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: a validated scenario (solver and seed filled in) and its report labels."""
+
+    scenario_label: str
+    solver_label: str
+    seed: int
+    kind: str
+    solver_name: str
+    scenario: dict[str, Any]     # scenario_dict of the validated scenario
+
+
+@dataclass(frozen=True)
+class TrainingLogs:
+    label: str
+    files: tuple[str, ...]
+    x: str
+    y: str | None
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    title: str
+    description: str
+    path: str
+    seeds: tuple[int, ...]          # every seed any scenario uses, sorted
+    runs: tuple[RunSpec, ...]       # in suite order: scenario, solver, seed
+    scenarios: tuple[str, ...]      # scenario labels, in suite order
+    training: tuple[TrainingLogs, ...]
+
+
+def _seed_list(value: int | list[int]) -> list[int]:
+    return list(range(value)) if isinstance(value, int) else list(value)
+
+
+def _problems(exc: ValidationError) -> list[tuple[str, str]]:
+    out: dict[str, str] = {}
+    for err in exc.errors():
+        path = ""
+        for part in err["loc"]:
+            if isinstance(part, int):
+                path += f"[{part}]"
+            elif not any(c in part for c in "[]()") and not part[:1].isupper() and part not in (
+                    "str", "int", "list", "dict", "literal", "function-after"):
+                path += ("." if path else "") + part
+        message = err["msg"].removeprefix("Value error, ")
+        if err["type"] == "extra_forbidden":
+            message = "unknown key (check the spelling; see the suite format in README)"
+        out.setdefault(path or "(top level)", message)   # a union reports once per member
+    return list(out.items())
+
+
+def _solver_class(name: str, model: str) -> type:
+    module, _, attr = solver_info(name, model).target.partition(":")
+    return getattr(import_module(module), attr)
+
+
+def _model_solvers(model: str) -> list[str]:
+    return sorted({n for n, m in solver_keys() if solver_info(n, m).model == model})
+
+
+def _scenario_raw(entry: ScenarioEntry, base: Path, field: str) -> tuple[dict, str]:
+    """The entry's scenario mapping and where it came from."""
+    if isinstance(entry.scenario, dict):
+        return entry.scenario, "inline"
+    given = Path(entry.scenario)
+    candidates = [base / given, SCENARIO_DIR / given, SCENARIO_DIR / f"{given}.yaml"]
+    path = next((p for p in candidates if p.is_file()), None)
+    if path is None:
+        packaged = ", ".join(sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml")))
+        raise InputError(f"no scenario file {entry.scenario!r} (looked beside the suite and"
+                         f" among the packaged ones: {packaged})", field=field)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise InputError(f"cannot read {path}: {exc}", field=field) from None
+    if not isinstance(raw, dict):
+        raise InputError(f"{path} does not hold a scenario mapping", field=field)
+    return raw, str(path)
+
+
+def _solver_entries(listed: SolverList, exclude: list[str], model: str,
+                    field: str) -> list[SolverEntry]:
+    if listed == "all":
+        names = _model_solvers(model)
+        for i, name in enumerate(exclude):
+            if name not in names:
+                raise InputError(f"{name!r} is not a {model} solver; registered:"
+                                 f" {', '.join(names)}", field=f"{field}.exclude[{i}]")
+        return [SolverEntry(name=n) for n in names if n not in exclude]
+    if exclude:
+        raise InputError("exclude applies only to `solvers: all`", field=f"{field}.exclude")
+    return [SolverEntry(name=s) if isinstance(s, str) else s for s in listed]
+
+
+def _run_overrides(entry: SolverEntry, raw_solver: dict, model: str, field: str) -> dict:
+    """Overrides that make the scenario run ``entry``; also checks its option names."""
+    try:
+        cls = _solver_class(entry.name, model)
+    except InputError as exc:
+        raise InputError(str(exc.problems[0][1]), field=field) from None
+    if cls.model != model:
+        raise InputError(f"solver {entry.name!r} is for {cls.model}, not {model}; for {model}:"
+                         f" {', '.join(_model_solvers(model))}", field=field)
+    # The file's options belong to the file's solver; another solver starts from none.
+    if entry.options is not None:
+        options = dict(entry.options)
+    elif raw_solver.get("name") == entry.name:
+        options = dict(raw_solver.get("options") or {})
+    else:
+        options = {}
+    params = inspect.signature(cls).parameters
+    if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        allowed = ", ".join(p for p in params if p not in ("time_limit", "seed"))
+        for key in options:
+            if key not in params:
+                raise InputError(f"unknown option {key!r} for solver {entry.name!r}; allowed:"
+                                 f" {allowed or '(none)'}", field=f"{field}.options")
+    for key in THREAD_OPTIONS:
+        if key in params and key not in options:
+            options[key] = 1
+    out: dict[str, Any] = {"solver.name": entry.name, "solver.options": options}
+    if entry.time_limit is not None:
+        out["solver.time_limit"] = entry.time_limit
+    return out
+
+
+def parse_suite(raw: Any, path: str | Path) -> Suite:
+    """Validate a suite mapping read from ``path`` and expand it into run specs."""
+    source = str(path)
+    base = Path(path).resolve().parent
+    try:
+        spec = SuiteSpec.model_validate(raw if raw is not None else {})
+    except ValidationError as exc:
+        raise InputError("", source=source, problems=_problems(exc)) from None
+    try:
+        return _expand(spec, base, source)
+    except InputError as exc:
+        raise exc.with_source(source) from None
+
+
+def _expand(spec: SuiteSpec, base: Path, source: str) -> Suite:
+    runs: list[RunSpec] = []
+    labels: list[str] = []
+    seeds_used: set[int] = set()
+    for i, entry in enumerate(spec.scenarios):
+        field = f"scenarios[{i}]"
+        raw, origin = _scenario_raw(entry, base, f"{field}.scenario")
+        kind = raw.get("kind")
+        if kind not in MODELS:
+            raise InputError(f"the scenario's kind is {kind!r}; allowed: {', '.join(MODELS)}",
+                             field=f"{field}.scenario")
+        listed = entry.solvers if entry.solvers is not None else spec.solvers.get(kind)
+        if listed is None:
+            raise InputError(f"no solvers for this {kind} scenario: give `solvers` here or"
+                             f" `solvers: {{{kind}: [...]}}` at the top", field=field)
+        solvers = _solver_entries(listed, entry.exclude, kind, f"{field}.solvers")
+        seeds = _seed_list(entry.seeds if entry.seeds is not None else spec.seeds)
+        solver_labels: list[str] = []
+        label = entry.label
+        for j, solver in enumerate(solvers):
+            sfield = f"{field}.solvers[{j}]" if listed != "all" else f"{field}.solvers"
+            overrides = {**entry.overrides,
+                         **_run_overrides(solver, raw.get("solver") or {}, kind, sfield)}
+            try:
+                scenario = parse_scenario(raw, source=origin, overrides=overrides)
+            except InputError as exc:
+                where = f" (scenario {origin}, with this entry's overrides)"
+                raise InputError("", problems=[
+                    (f"{field}.{f}" if f else field, m + where) for f, m in exc.problems
+                ]) from None
+            label = label or scenario.name
+            solver_label = solver.label or solver.name
+            if solver_label in solver_labels:
+                raise InputError(f"solver label {solver_label!r} appears twice; give a `label`",
+                                 field=sfield)
+            solver_labels.append(solver_label)
+            for seed in seeds:
+                seeded = scenario.model_copy(update={"seed": seed})
+                runs.append(RunSpec(scenario_label=label, solver_label=solver_label, seed=seed,
+                                    kind=kind, solver_name=solver.name,
+                                    scenario=scenario_dict(seeded)))
+            seeds_used.update(seeds)
+        if not solvers:
+            raise InputError("no solvers left to run", field=f"{field}.solvers")
+        if label in labels:
+            raise InputError(f"scenario label {label!r} appears twice; give a `label`",
+                             field=f"{field}.label")
+        labels.append(label)
+    training = tuple(_training(t, base, f"training[{k}]") for k, t in enumerate(spec.training))
+    return Suite(name=spec.name, title=spec.title or f"planopt report: {spec.name}",
+                 description=spec.description or "", path=source,
+                 seeds=tuple(sorted(seeds_used)), runs=tuple(runs), scenarios=tuple(labels),
+                 training=training)
+
+
+def _training(entry: TrainingEntry, base: Path, field: str) -> TrainingLogs:
+    # Missing logs are not an error: curves are drawn "where logs exist".
+    patterns = [entry.logs] if isinstance(entry.logs, str) else entry.logs
+    files = sorted({f for p in patterns for f in glob.glob(str(base / p))})
+    return TrainingLogs(label=entry.label, files=tuple(files), x=entry.x, y=entry.y)
+
+
+def load_suite(path: str | Path) -> Suite:
+    """Read and validate a suite file."""
+    source = str(path)
+    try:
+        text = Path(path).read_text()
+    except FileNotFoundError:
+        raise InputError("no such file", source=source) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read the file ({exc})", source=source) from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise InputError(f"not valid YAML{where}: {getattr(exc, 'problem', exc)}",
+                         source=source) from None
+    if not isinstance(raw, dict):
+        raise InputError("the file must hold a mapping with `name` and `scenarios`",
+                         source=source)
+    return parse_suite(raw, path)
