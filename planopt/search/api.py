@@ -1,0 +1,103 @@
+"""Python API for one decision window: build it from a scenario and a state, solve it with
+any registered solver (for notebooks, tests and benchmarks).
+
+    from planopt.search import api
+    scenario = api.load("scenarios/uav_search.yaml")          # or None: the packaged default
+    state = api.initial_state(scenario)                       # or SearchState.from_world(w)
+    window = api.make_window(scenario, state, horizon=5)
+    decision = api.solve_window(window, "milp", time_limit=1.0)
+    decision.objective, decision.bound, decision.gap, decision.status
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planopt.scenario import UavSearchScenario, load_scenario, parse_scenario
+from planopt.search.infomap import InfoMap
+from planopt.search.params import SearchParams
+from planopt.search.window import Window, build_window
+from planopt.search.world import World
+from planopt.solvers import Decision, make_solver
+
+
+@dataclass(frozen=True, eq=False)
+class SearchState:
+    """A world snapshot, all a window needs: UAV cells (n, 2) as (x, y), headings (n,), and the
+    maps p, chi, s (Ly, Lx) at ``step``."""
+
+    step: int
+    uav_xy: np.ndarray
+    uav_heading: np.ndarray
+    p: np.ndarray
+    chi: np.ndarray
+    s: np.ndarray
+
+    @classmethod
+    def from_world(cls, world: World) -> SearchState:
+        m = world.infomap
+        return cls(step=world.t, uav_xy=world.uav_xy.copy(),
+                   uav_heading=world.uav_heading.copy(), p=m.p.copy(), chi=m.chi.copy(),
+                   s=m.s.copy())
+
+
+def load(scenario: UavSearchScenario | str | Path | dict | None = None) -> UavSearchScenario:
+    """A validated uav_search scenario from a file, a mapping, or as is; None: the default."""
+    if isinstance(scenario, UavSearchScenario):
+        return scenario
+    loaded = parse_scenario(scenario) if isinstance(scenario, dict) else load_scenario(scenario)
+    if not isinstance(loaded, UavSearchScenario):
+        raise ValueError(f"not a uav_search scenario: kind {loaded.kind!r}")
+    return loaded
+
+
+def initial_state(scenario: UavSearchScenario | str | Path | dict | None = None) -> SearchState:
+    scenario = load(scenario)
+    return SearchState.from_world(World(SearchParams.from_scenario(scenario), scenario.seed))
+
+
+def make_window(scenario: UavSearchScenario | str | Path | dict | None = None,
+                state: SearchState | None = None, *, horizon: int | None = None,
+                time_limit: float | None = None) -> Window:
+    """The decision window of ``state`` (default: the scenario's start) under the scenario's
+    objective; ``horizon`` and ``time_limit`` default to the scenario's solver settings."""
+    scenario = load(scenario)
+    state = state or initial_state(scenario)
+    return build_window(SearchParams.from_scenario(scenario),
+                        InfoMap(state.p.copy(), state.chi.copy(), state.s.copy()),
+                        state.uav_xy, state.uav_heading, step=state.step,
+                        horizon=horizon or scenario.solver.horizon,
+                        time_limit=time_limit or scenario.solver.time_limit, seed=scenario.seed)
+
+
+def solve_window(window: Window, solver: str = "milp", options: dict[str, Any] | None = None,
+                 *, time_limit: float | None = None, seed: int | None = None) -> Decision:
+    """Plan ``window`` with a registered solver; ``time_limit``/``seed`` default to the
+    window's."""
+    built = make_solver(solver, options,
+                        time_limit=window.time_limit if time_limit is None else time_limit,
+                        seed=window.seed if seed is None else seed)
+    return built.plan(window)
+
+
+def states_along(scenario: UavSearchScenario | str | Path | dict | None = None,
+                 solver: str = "greedy", *, every: int = 1,
+                 steps: int | None = None) -> Iterator[SearchState]:
+    """States every ``every`` steps of an episode flown by ``solver`` (first move of each
+    plan), from step 0 up to ``steps`` (default: the scenario's length)."""
+    scenario = load(scenario)
+    params = SearchParams.from_scenario(scenario)
+    world = World(params, scenario.seed)
+    planner = make_solver(solver, time_limit=scenario.solver.time_limit, seed=scenario.seed)
+    for t in range(steps if steps is not None else scenario.steps):
+        if t % every == 0:
+            yield SearchState.from_world(world)
+        window = build_window(params, world.infomap, world.uav_xy, world.uav_heading,
+                              step=world.t, horizon=scenario.solver.horizon,
+                              time_limit=scenario.solver.time_limit, seed=scenario.seed)
+        world.step(np.array([cells[0] for cells in planner.plan(window).plan]))

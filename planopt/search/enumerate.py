@@ -1,0 +1,111 @@
+"""`enumerate`: every joint plan of the window, scored in full; the test oracle.
+
+Independent of the MILP's model on purpose: it scores plans from the window's per-path terms
+and a dense union of covered cells, and checks conflicts pairwise itself, so agreement
+between the two is evidence, not an echo.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+
+import numpy as np
+
+from planopt.errors import InputError
+from planopt.search.window import Window
+from planopt.solvers import Decision
+
+_CHUNK = 1 << 16  # joint plans scored at once
+
+
+def pair_conflicts(window: Window, i: int, j: int) -> np.ndarray:
+    """(K_i, K_j) bool: path pairs of UAVs i and j in one cell at one step, or swapping."""
+    a = np.concatenate([np.full((len(window.paths[i]), 1), window.start_cell[i]),
+                        window.paths[i]], axis=1)
+    b = np.concatenate([np.full((len(window.paths[j]), 1), window.start_cell[j]),
+                        window.paths[j]], axis=1)
+    same = (a[:, None, 1:] == b[None, :, 1:]).any(axis=2)
+    swap = ((a[:, None, 1:] == b[None, :, :-1]) & (a[:, None, :-1] == b[None, :, 1:])).any(axis=2)
+    return same | swap
+
+
+class EnumerateSolver:
+    """Exhaustive joint search over all feasible joint paths (the oracle; small windows only)."""
+
+    name = "enumerate"
+    kind = "exact"
+    model = "uav_search"
+
+    def __init__(self, max_plans: int = 2_000_000):
+        if max_plans < 1:
+            raise ValueError(f"max_plans must be >= 1, got {max_plans}")
+        self.max_plans = int(max_plans)
+
+    def plan(self, window: Window) -> Decision:
+        started = time.perf_counter()
+        counts = window.path_counts()
+        total = math.prod(counts)
+        if total > self.max_plans:
+            raise InputError(
+                f"enumerate: the window at step {window.step} has {total:,} joint plans"
+                f" ({' x '.join(map(str, counts))} paths per UAV), over the limit of"
+                f" max_plans={self.max_plans:,}; use milp, or raise solver.options.max_plans",
+                field="solver.name")
+        n = window.n_uavs
+        own = [window.own_gain(i) for i in range(n)]
+        # dense coverage on the cells any path reaches
+        reach = np.unique(np.concatenate([c[c >= 0] for c in window.covered]))
+        col = np.full(window.n_cells, -1)
+        col[reach] = np.arange(len(reach))
+        dense = []
+        for i in range(n):
+            cov = window.covered[i]
+            d = np.zeros((len(cov), len(reach)), dtype=bool)
+            rows, slots = np.nonzero(cov >= 0)
+            d[rows, col[cov[rows, slots]]] = True
+            dense.append(d)
+        swarm = window.w_coordination * window.swarm_value[reach]
+        clash = {(i, j): pair_conflicts(window, i, j)
+                 for i, j in itertools.combinations(range(n), 2)}
+
+        best_value, best_plan, feasible_plans = -np.inf, None, 0
+        grid = np.indices(counts).reshape(n, -1).T if total <= _CHUNK else None
+        chunks = [grid] if grid is not None else _chunks(counts)
+        for plans in chunks:
+            ok = np.ones(len(plans), dtype=bool)
+            for (i, j), table in clash.items():
+                ok &= ~table[plans[:, i], plans[:, j]]
+            plans = plans[ok]
+            if not len(plans):
+                continue
+            feasible_plans += len(plans)
+            value = np.zeros(len(plans))
+            union = np.zeros((len(plans), len(reach)), dtype=bool)
+            for i in range(n):
+                value += own[i][plans[:, i]]
+                union |= dense[i][plans[:, i]]
+            value += union @ swarm
+            k = int(np.argmax(value))
+            if value[k] > best_value:
+                best_value, best_plan = value[k], tuple(int(v) for v in plans[k])
+        if best_plan is None:
+            raise RuntimeError(f"step {window.step}: no conflict-free joint plan exists")
+        objective = window.evaluate(best_plan).total
+        return window.decision(best_plan, "optimal", started=started, bound=objective,
+                               info={"joint_plans": total, "feasible_plans": feasible_plans})
+
+
+def _chunks(counts: list[int]):
+    """All index tuples of the product, in blocks of about _CHUNK rows."""
+    n = len(counts)
+    inner = 1
+    split = n
+    while split > 0 and inner * counts[split - 1] <= _CHUNK:
+        split -= 1
+        inner *= counts[split]
+    tail = np.indices(counts[split:]).reshape(n - split, -1).T if split < n else np.zeros((1, 0),
+                                                                                        int)
+    for head in itertools.product(*(range(c) for c in counts[:split])):
+        yield np.concatenate([np.tile(np.array(head, dtype=int), (len(tail), 1)), tail], axis=1)

@@ -1,0 +1,189 @@
+"""`milp`: the joint window solved exactly with CP-SAT (DESIGN 3.5).
+
+The model is ``linear_model.WindowModel``: path binaries y (exactly one per UAV), vertex
+and swap conflicts as at-most-one rows, cover binaries z only on contested cells. Each
+independent group of UAVs is its own CP-SAT model, warm-started from the greedy plan.
+
+CP-SAT needs integer coefficients, so each group's float terms are scaled by a power of two
+S and rounded. Rounding is accounted for, never hidden: with residual r = a - round(S a)/S
+per coefficient, every plan's true value lies within [-E_neg, +E_pos] of its integer value
+over S, E summing each UAV's worst residual and every cover residual. So the bound reported
+is CP-SAT's bound / S + E_pos (a valid bound on the true J), the objective is the evaluator's
+J of the plan, and ``optimal`` is reported only when bound - J <= optimality_tol * max(1, |J|).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from ortools.sat.python import cp_model
+
+from planopt.search.linear_model import WindowModel, build_model
+from planopt.search.window import Window
+from planopt.solvers import Decision, make_solver
+
+# Largest scaled |J| of a group: integer objective values stay exactly representable in
+# doubles (CP-SAT's LP) with room to spare.
+_SCALED_MAX = 2.0 ** 40
+# Relative float slack for summation-order differences between the model and the evaluator.
+_FLOAT_SLACK = 1e-12
+
+
+@dataclass(frozen=True)
+class GroupResult:
+    flat_paths: np.ndarray   # chosen flat path per UAV of the group
+    bound: float             # valid upper bound on the group's true value
+    proven: bool             # CP-SAT proved its integer optimum
+    timed_out: bool
+
+
+def _scale(best_abs: float) -> float:
+    """Power of two S with S * (largest |J| any plan can reach) <= _SCALED_MAX."""
+    return 2.0 ** math.floor(math.log2(_SCALED_MAX / best_abs)) if best_abs > 0 else 1.0
+
+
+class MilpSolver:
+    """Exact joint window (CP-SAT): path binaries, contested-cell covers, certified gap."""
+
+    name = "milp"
+    kind = "exact"
+    model = "uav_search"
+
+    def __init__(self, time_limit: float = 10.0, relative_gap: float = 0.0, workers: int = 1,
+                 seed: int = 0, hint: str | None = "greedy", optimality_tol: float = 1e-10,
+                 log: bool = False):
+        if time_limit <= 0:
+            raise ValueError(f"time_limit must be > 0 seconds, got {time_limit}")
+        if not 0.0 <= relative_gap < 1.0:
+            raise ValueError(f"relative_gap must be in [0, 1), got {relative_gap}")
+        if workers < 0:
+            raise ValueError(f"workers must be >= 0 (0: one per CPU, at most 8), got {workers}")
+        # one worker (the default) is deterministic: same window, same plan
+        self.time_limit = float(time_limit)
+        self.relative_gap = float(relative_gap)
+        self.workers = int(workers) or min(8, os.cpu_count() or 1)
+        self.seed = int(seed)
+        self.hint = hint
+        self.optimality_tol = float(optimality_tol)
+        self.log = bool(log)
+
+    def plan(self, window: Window) -> Decision:
+        started = time.perf_counter()
+        deadline = started + self.time_limit
+        model = build_model(window)
+        hint = (window.choice_of(make_solver(self.hint).plan(window).plan) if self.hint
+                else None)
+        fallback = hint if hint is not None else _any_plan(window)
+        flat = model.flat(model.lift(fallback)).copy()
+        # largest groups first: they need the time; a group gets its share of what is left
+        groups = sorted(model.groups, key=lambda g: -int(model.offset[g + 1].sum()
+                                                         - model.offset[g].sum()))
+        sizes = [int((model.offset[g + 1] - model.offset[g]).sum()) for g in groups]
+        bound, proven, timed_out = model.constant, True, False
+        for gi, uavs in enumerate(groups):
+            budget = (deadline - time.perf_counter()) * sizes[gi] / sum(sizes[gi:])
+            res = self._solve_group(model, uavs, flat[uavs], max(budget, 1e-3))
+            flat[uavs] = res.flat_paths
+            bound += res.bound
+            proven &= res.proven
+            timed_out |= res.timed_out
+        choice = model.choice(flat)
+        value = window.evaluate(choice).total
+        bound = max(bound, value)  # never below a plan actually found (float slack only)
+        certified = proven and bound - value <= self.optimality_tol * max(1.0, abs(value))
+        status = "optimal" if certified else ("time_limit" if timed_out else "feasible")
+        info = {"groups": len(groups), "contested_cells": len(model.cells),
+                "paths": model.n_paths}
+        return window.decision(choice, status, started=started, bound=bound, info=info)
+
+    def _solve_group(self, model: WindowModel, uavs: np.ndarray, hint_paths: np.ndarray,
+                     budget: float) -> GroupResult:
+        paths = np.concatenate([np.arange(model.offset[i], model.offset[i + 1]) for i in uavs])
+        cover = model.cover[:, paths]
+        cells = np.flatnonzero(np.diff(cover.tocsr().indptr) > 0)
+        cover = cover[cells].tocsr()
+        conflicts = model.conflicts[:, paths].tocsr()
+        conflicts = conflicts[np.diff(conflicts.indptr) >= 2]
+        gain, value = model.path_gain[paths], model.cell_value[cells]
+        uav_of = np.searchsorted(np.cumsum([model.offset[i + 1] - model.offset[i] for i in uavs]),
+                                 np.arange(len(paths)), side="right")
+        firsts = np.flatnonzero(np.r_[1, np.diff(uav_of)])
+        scale = _scale(float(np.maximum.reduceat(np.abs(gain), firsts).sum() + value.sum()))
+        gain_int, value_int = np.rint(gain * scale), np.rint(value * scale)
+        gain_res, value_res = gain - gain_int / scale, value - value_int / scale
+        worst_pos = np.zeros(len(uavs))
+        np.maximum.at(worst_pos, uav_of, np.maximum(gain_res, 0.0))
+        slack = _FLOAT_SLACK * (np.abs(gain).max(initial=0.0) * len(uavs) + value.sum())
+        rounding_pos = worst_pos.sum() + np.maximum(value_res, 0.0).sum() + slack
+
+        cp = cp_model.CpModel()
+        proto = cp.proto
+        for _ in range(len(paths) + len(cells)):
+            var = proto.variables.add()
+            var.domain.extend([0, 1])
+        z0 = len(paths)  # variable index of the first cover binary
+        local = np.searchsorted(paths, np.arange(model.n_paths))  # flat -> local (on paths)
+        for u in range(len(uavs)):
+            proto.constraints.add().exactly_one.literals.extend(
+                np.flatnonzero(uav_of == u).tolist())
+        for r in range(conflicts.shape[0]):
+            idx = conflicts.indices[conflicts.indptr[r]:conflicts.indptr[r + 1]]
+            proto.constraints.add().at_most_one.literals.extend(idx.tolist())
+        for c in range(len(cells)):  # z_c <= sum of the paths covering c
+            idx = cover.indices[cover.indptr[c]:cover.indptr[c + 1]]
+            lin = proto.constraints.add().linear
+            lin.vars.extend([*idx.tolist(), z0 + c])
+            lin.coeffs.extend([1] * len(idx) + [-1])
+            lin.domain.extend([0, len(idx)])
+        # CP-SAT minimises: minimise -(scaled J); objective_value is reported un-negated
+        obj = proto.objective
+        obj.vars.extend(range(len(paths) + len(cells)))
+        obj.coeffs.extend((-np.concatenate([gain_int, value_int])).astype(np.int64).tolist())
+        obj.scaling_factor = -1.0
+        hint_local = local[hint_paths]
+        hint_y = np.zeros(len(paths), dtype=np.int64)
+        hint_y[hint_local] = 1
+        hint_z = (cover @ hint_y > 0).astype(np.int64)
+        proto.solution_hint.vars.extend(range(len(paths) + len(cells)))
+        proto.solution_hint.values.extend(np.concatenate([hint_y, hint_z]).tolist())
+
+        solver = cp_model.CpSolver()
+        prm = solver.parameters
+        prm.max_time_in_seconds = budget
+        prm.num_workers = self.workers
+        if self.workers > 1:  # CP-SAT's default portfolio gives its LP worker no cover rows
+            prm.subsolvers.extend(["max_lp", "pseudo_costs"])
+        prm.cp_model_probing_level = 0  # probing costs more than it saves on these models
+        prm.random_seed = self.seed
+        prm.relative_gap_limit = self.relative_gap
+        prm.absolute_gap_limit = 0.5  # integer objective: a gap below 1 is a proof
+        prm.log_search_progress = self.log
+        prm.linearization_level = 2  # keep the cover rows (presolved into clauses) in the LP
+        status = solver.solve(cp)
+        found = status in (cp_model.OPTIMAL, cp_model.FEASIBLE)
+        if found:
+            y = np.asarray(list(solver.response_proto.solution))[:len(paths)] > 0
+            chosen = paths[np.flatnonzero(y)]
+            best_int = round(solver.objective_value)
+        else:
+            chosen = hint_paths
+            best_int = None
+        bound_int = solver.best_objective_bound
+        if not math.isfinite(bound_int):  # no bound at all: every path and cover at its best
+            bound_int = np.maximum.reduceat(gain_int, firsts).sum() + value_int.sum()
+        bound_int = math.floor(bound_int + 1e-6)
+        proven = found and best_int is not None and bound_int <= best_int
+        timed_out = not proven and solver.wall_time >= 0.98 * budget
+        return GroupResult(flat_paths=np.sort(chosen), bound=bound_int / scale + rounding_pos,
+                           proven=proven, timed_out=timed_out)
+
+
+def _any_plan(window: Window) -> tuple[int, ...]:
+    """A conflict-free plan without the greedy hint: the sequential planner on own gains."""
+    from planopt.search.sequential import sequential_plan
+
+    return sequential_plan(window, range(window.n_uavs), lambda i, _union: window.own_gain(i))
