@@ -3,7 +3,9 @@
 Physics follow PettingZoo mpe2's ``simple_spread_v3`` (``_mpe_utils/core.py``) exactly:
 force = 5 * action (+ soft contact forces), then position += velocity * dt,
 velocity *= 1 - damping, velocity += force / mass * dt. Everything is a numpy array with a
-leading batch axis B; no Python loop runs over episodes.
+leading batch axis B; no Python loop runs over episodes. Inside, each coordinate is kept
+as an (entities, B) array so that every operation runs along the long, contiguous batch
+axis (numpy is several times faster so than on (B, n, 2) with its tiny inner axes).
 """
 
 from __future__ import annotations
@@ -35,15 +37,17 @@ COLLISION_PENALTY = 1.0  # reward lost per touching robot pair per step
 OPTION_KEYS = ("robot_pos", "robot_vel", "machine_pos", "needs", "priority")
 
 
-def contact_force(delta: np.ndarray, dist: np.ndarray, reach: float) -> np.ndarray:
-    """MPE's soft contact: 100 * k * log(1 + exp(-(dist - reach) / k)) along ``delta``.
+def contact_scale(dist: np.ndarray, reach: float) -> np.ndarray:
+    """MPE's soft contact magnitude 100 * k * log(1 + exp(-(dist - reach) / k)), divided by
+    dist: times the offset p_a - p_b it is the force on a. Coincident centres (dist 0)
+    push with no direction instead of MPE's NaN."""
+    penetration = np.logaddexp(0.0, (reach - dist) / CONTACT_MARGIN) * CONTACT_MARGIN
+    return CONTACT_FORCE * penetration / np.where(dist > 0, dist, np.inf)
 
-    delta (..., 2) = p_a - p_b; dist (...,) its norm; returns the force on a (..., 2).
-    Coincident centres (dist 0) push with no direction instead of MPE's NaN.
-    """
-    penetration = np.logaddexp(0.0, -(dist - reach) / CONTACT_MARGIN) * CONTACT_MARGIN
-    scale = CONTACT_FORCE * penetration / np.where(dist > 0, dist, np.inf)
-    return delta * scale[..., None]
+
+def contact_force(delta: np.ndarray, dist: np.ndarray, reach: float) -> np.ndarray:
+    """The contact force on a (..., 2) from delta (..., 2) = p_a - p_b, dist (...,) |delta|."""
+    return delta * contact_scale(dist, reach)[..., None]
 
 
 class JobShopEnv:
@@ -53,10 +57,13 @@ class JobShopEnv:
     (B, m, 2); ``needs`` (B, m) bool; ``priority`` (B, m), 0 for non-needing machines and
     summing to 1 over the needing ones; ``t`` (steps taken, shared by the batch);
     ``n_robots``, ``n_machines``, ``n_needing`` (the world's m_Y), ``obs_dim``, ``steps`` (T).
+    The array attributes are fresh copies on each access; to place robots or machines, use
+    ``reset(options=...)`` (or assign a whole (B, n, 2) array to ``robot_pos``).
 
     Observation of robot i (float64, ``obs_dim`` = 4 + 4m + 2(n-1)): own velocity (2), own
-    position (2), every machine's position relative to it (2m), needs flags (m), priorities
-    (m), the other robots' relative positions in index order (2(n-1)).
+    position (2), every machine's position relative to it (2m, x then y per machine), needs
+    flags (m), priorities (m), the other robots' relative positions in index order
+    (2(n-1)).
     """
 
     def __init__(self, world: AssignWorldSpec, batch: int = 1, seed: int | None = None):
@@ -75,15 +82,57 @@ class JobShopEnv:
         self.rng = np.random.default_rng(seed)
         self.t = 0
         n, m = self.n_robots, self.n_machines
-        self.robot_pos = np.zeros((batch, n, 2))
-        self.robot_vel = np.zeros((batch, n, 2))
-        self.machine_pos = np.zeros((batch, m, 2))
-        self.needs = np.zeros((batch, m), dtype=bool)
-        self.priority = np.zeros((batch, m))
-        # Pairs of distinct robots; the diagonal is masked out of forces and collisions.
-        self._other = ~np.eye(n, dtype=bool)
-        self._upper = np.triu(np.ones((n, n), dtype=bool), k=1)
+        # State, batch last: positions / velocities (2, n, B), machines (2, m, B).
+        self._pos = np.zeros((2, n, batch))
+        self._vel = np.zeros((2, n, batch))
+        self._mpos = np.zeros((2, m, batch))
+        self._needs = np.zeros((m, batch), dtype=bool)
+        self._priority = np.zeros((m, batch))
+        self._geo: dict[str, np.ndarray] | None = None
+        # +inf on the diagonal keeps a robot from pushing or touching itself.
+        self._self_inf = np.where(np.eye(n, dtype=bool), np.inf, 0.0)[:, :, None]
+        self._upper = np.triu(np.ones((n, n), dtype=bool), k=1)[:, :, None]
+        self._others = np.array([[j for j in range(n) if j != i] for i in range(n)],
+                                dtype=int).reshape(n, n - 1)
         self._started = False
+
+    # ------------------------------------------------------------ state views
+
+    @property
+    def robot_pos(self) -> np.ndarray:
+        """(B, n, 2) robot centres (a copy)."""
+        return self._pos.transpose(2, 1, 0).copy()
+
+    @robot_pos.setter
+    def robot_pos(self, value: np.ndarray) -> None:
+        self._pos = np.ascontiguousarray(np.broadcast_to(
+            np.asarray(value, dtype=float), (self.batch, self.n_robots, 2)).transpose(2, 1, 0))
+        self._geo = None
+
+    @property
+    def robot_vel(self) -> np.ndarray:
+        """(B, n, 2) robot velocities (a copy), arena units per second."""
+        return self._vel.transpose(2, 1, 0).copy()
+
+    @robot_vel.setter
+    def robot_vel(self, value: np.ndarray) -> None:
+        self._vel = np.ascontiguousarray(np.broadcast_to(
+            np.asarray(value, dtype=float), (self.batch, self.n_robots, 2)).transpose(2, 1, 0))
+
+    @property
+    def machine_pos(self) -> np.ndarray:
+        """(B, m, 2) machine centres (a copy); static within an episode."""
+        return self._mpos.transpose(2, 1, 0).copy()
+
+    @property
+    def needs(self) -> np.ndarray:
+        """(B, m) bool: which machines need material (a copy)."""
+        return self._needs.T.copy()
+
+    @property
+    def priority(self) -> np.ndarray:
+        """(B, m) priorities (a copy): 0 where nothing is needed, summing to 1 per episode."""
+        return self._priority.T.copy()
 
     # ------------------------------------------------------------------ reset
 
@@ -112,19 +161,19 @@ class JobShopEnv:
                 raise ValueError(f"reset option {name}: positions must lie in [-1, 1]^2")
         needs = self._option(options, "needs", (b, m), shop.needs).astype(bool)
         if "priority" in options or "needs" in options:
-            raw = self._option(options, "priority", (b, m), np.zeros((b, m)))
+            raw = self._option(options, "priority", (b, m), np.zeros((b, m))).astype(float)
             if np.any(raw < 0) or not np.all(np.isfinite(raw)):
                 raise ValueError("reset option priority: must be finite and >= 0")
             priority = normalise_priority(needs, raw)
         else:
             priority = shop.priority
-        self.robot_pos = robot_pos.astype(float).copy()
-        self.robot_vel = self._option(options, "robot_vel", (b, n, 2),
-                                      np.zeros((b, n, 2))).astype(float).copy()
-        self.machine_pos = machine_pos.astype(float).copy()
-        self.needs = needs.copy()
-        self.priority = priority.copy()
+        self.robot_pos = robot_pos
+        self.robot_vel = self._option(options, "robot_vel", (b, n, 2), np.zeros((b, n, 2)))
+        self._mpos = np.ascontiguousarray(machine_pos.astype(float).transpose(2, 1, 0))
+        self._needs = np.ascontiguousarray(needs.T)
+        self._priority = np.ascontiguousarray(priority.T)
         self.t = 0
+        self._geo = None
         self._started = True
         return self.observe()
 
@@ -141,8 +190,7 @@ class JobShopEnv:
 
     def shop(self) -> Shop:
         """The current episodes' layout (copies)."""
-        return Shop(self.robot_pos.copy(), self.machine_pos.copy(), self.needs.copy(),
-                    self.priority.copy())
+        return Shop(self.robot_pos, self.machine_pos, self.needs, self.priority)
 
     # ------------------------------------------------------------------ step
 
@@ -163,48 +211,60 @@ class JobShopEnv:
         if actions.shape != (self.batch, self.n_robots, 2):
             raise ValueError(f"actions must have shape {(self.batch, self.n_robots, 2)},"
                              f" got {actions.shape}")
-        force = SENSITIVITY * np.clip(actions, -1.0, 1.0)
+        force = SENSITIVITY * np.clip(actions.transpose(2, 1, 0), -1.0, 1.0)
         force += self._contact_forces()
-        step_vel = self.robot_vel
-        self.robot_pos = self.robot_pos + step_vel * DT
-        self.robot_vel = step_vel * (1.0 - DAMPING) + force / MASS * DT
+        # MPE v3 order: position with the old velocity, then damping, then the force.
+        step_vel = self._vel
+        self._pos = self._pos + step_vel * DT
+        self._geo = None
+        self._vel = step_vel * (1.0 - DAMPING) + force * (DT / MASS)
         self.t += 1
         reward, info = self._reward()
-        info["distance"] = np.linalg.norm(step_vel * DT, axis=-1).sum(axis=-1)
+        info["distance"] = np.hypot(step_vel[0], step_vel[1]).sum(axis=0) * DT
         done = np.full(self.batch, self.t >= self.steps)
         return self.observe(), reward, done, info
 
+    def _geometry(self) -> dict[str, np.ndarray]:
+        """Pairwise offsets and distances of the current positions, batch last:
+        ``rr`` (2, n, n, B) p_i - p_j, ``rr_dist`` (n, n, B) with +inf for i = j;
+        ``rm`` (2, n, m, B) robot - machine, ``rm_dist`` (n, m, B). Cached: a step's end
+        state is the next step's start state."""
+        if self._geo is None:
+            pos, mpos = self._pos, self._mpos
+            rr = pos[:, :, None, :] - pos[:, None, :, :]
+            rm = pos[:, :, None, :] - mpos[:, None, :, :]
+            # sqrt of the sum of squares, as MPE computes it (np.hypot rounds differently)
+            self._geo = {"rr": rr, "rr_dist": np.sqrt(rr[0] * rr[0] + rr[1] * rr[1])
+                         + self._self_inf,
+                         "rm": rm, "rm_dist": np.sqrt(rm[0] * rm[0] + rm[1] * rm[1])}
+        return self._geo
+
     def _contact_forces(self) -> np.ndarray:
-        """(B, n, 2) contact forces on the robots from each other and from the machines."""
-        delta = self.robot_pos[:, :, None, :] - self.robot_pos[:, None, :, :]  # (B, n, n, 2)
-        dist = np.sqrt(np.sum(delta * delta, axis=-1))
-        pair = contact_force(delta, np.where(self._other, dist, np.inf), 2 * ROBOT_RADIUS)
-        force = pair.sum(axis=2)
+        """(2, n, B) contact forces on the robots from each other and from the machines."""
+        geo = self._geometry()
+        force = np.sum(geo["rr"] * contact_scale(geo["rr_dist"], 2 * ROBOT_RADIUS), axis=2)
         if self.machines_collide:
-            delta = self.robot_pos[:, :, None, :] - self.machine_pos[:, None, :, :]
-            dist = np.sqrt(np.sum(delta * delta, axis=-1))
-            force += contact_force(delta, dist, ROBOT_RADIUS + MACHINE_RADIUS).sum(axis=2)
+            scale = contact_scale(geo["rm_dist"], ROBOT_RADIUS + MACHINE_RADIUS)
+            force += np.sum(geo["rm"] * scale, axis=2)
         return force
 
     def _reward(self) -> tuple[np.ndarray, dict]:
-        """Team reward of the current state (DESIGN 4.1) and the contact counts."""
-        delta = self.robot_pos[:, :, None, :] - self.machine_pos[:, None, :, :]  # (B, n, m, 2)
-        dist = np.sqrt(np.sum(delta * delta, axis=-1))                          # (B, n, m)
-        weight = 1.0 + self.priority_weight * self.priority                     # (B, m)
+        """Team reward (B,) of the current state (DESIGN 4.1) and the contact counts."""
+        geo = self._geometry()
+        dist = geo["rm_dist"]                                                   # (n, m, B)
+        weight = 1.0 + self.priority_weight * self._priority                    # (m, B)
         if self.reward_mode == "spread":
             # each needing machine: distance to its nearest robot
-            nearest = dist.min(axis=1)                                          # (B, m)
-            distance_term = np.sum(np.where(self.needs, weight * nearest, 0.0), axis=1)
+            nearest = dist.min(axis=0)                                          # (m, B)
+            distance_term = np.sum(np.where(self._needs, weight * nearest, 0.0), axis=0)
         else:
             # "paper": each robot: (weighted) distance to its nearest needing machine
-            weighted = np.where(self.needs[:, None, :], weight[:, None, :] * dist, np.inf)
-            nearest = weighted.min(axis=2)                                      # (B, n)
-            distance_term = np.where(np.isfinite(nearest), nearest, 0.0).sum(axis=1)
+            weighted = np.where(self._needs, weight * dist, np.inf)
+            nearest = weighted.min(axis=1)                                      # (n, B)
+            distance_term = np.where(np.isfinite(nearest), nearest, 0.0).sum(axis=0)
         touching = dist < ROBOT_RADIUS + MACHINE_RADIUS
-        machine_contacts = np.sum(touching & ~self.needs[:, None, :], axis=(1, 2))
-        rdelta = self.robot_pos[:, :, None, :] - self.robot_pos[:, None, :, :]
-        rdist = np.sqrt(np.sum(rdelta * rdelta, axis=-1))
-        collisions = np.sum((rdist < 2 * ROBOT_RADIUS) & self._upper, axis=(1, 2))
+        machine_contacts = np.sum(touching & ~self._needs, axis=(0, 1))
+        collisions = np.sum((geo["rr_dist"] < 2 * ROBOT_RADIUS) & self._upper, axis=(0, 1))
         reward = (-distance_term - MACHINE_PENALTY * machine_contacts
                   - COLLISION_PENALTY * collisions)
         return reward, {"collisions": collisions, "machine_contacts": machine_contacts}
@@ -212,17 +272,25 @@ class JobShopEnv:
     # ------------------------------------------------------------------ observe
 
     def observe(self) -> np.ndarray:
-        """(B, n, obs_dim) observations, layout in the class docstring."""
-        b, n, m = self.batch, self.n_robots, self.n_machines
-        pos = self.robot_pos
-        machines_rel = (self.machine_pos[:, None, :, :] - pos[:, :, None, :]).reshape(b, n, 2 * m)
-        rel = pos[:, None, :, :] - pos[:, :, None, :]             # (B, i, j, 2): p_j - p_i
-        others = rel[:, self._other].reshape(b, n, 2 * (n - 1))
-        needs = np.broadcast_to(self.needs[:, None, :], (b, n, m)).astype(float)
-        priority = np.broadcast_to(self.priority[:, None, :], (b, n, m))
-        return np.concatenate([self.robot_vel, pos, machines_rel, needs, priority, others],
-                              axis=2)
+        """(B, n, obs_dim) observations (C-contiguous), layout in the class docstring."""
+        n, m = self.n_robots, self.n_machines
+        geo = self._geometry()
+        out = np.empty((self.obs_dim, n, self.batch))
+        out[0:2] = self._vel
+        out[2:4] = self._pos
+        np.negative(geo["rm"][0].transpose(1, 0, 2), out=out[4:4 + 2 * m:2])  # machine - robot
+        np.negative(geo["rm"][1].transpose(1, 0, 2), out=out[5:4 + 2 * m:2])
+        out[4 + 2 * m:4 + 3 * m] = self._needs[:, None, :]
+        out[4 + 3 * m:4 + 4 * m] = self._priority[:, None, :]
+        if n > 1:
+            rows = np.arange(n)[:, None]
+            base = 4 + 4 * m
+            # other robot j relative to robot i is p_j - p_i = -rr[i, j]
+            np.negative(geo["rr"][0][rows, self._others].transpose(1, 0, 2), out=out[base::2])
+            np.negative(geo["rr"][1][rows, self._others].transpose(1, 0, 2),
+                        out=out[base + 1::2])
+        return np.ascontiguousarray(out.transpose(2, 1, 0))
 
     def task_machines(self) -> list[np.ndarray]:
         """Per episode, the indices of the needing machines (ascending)."""
-        return [np.flatnonzero(row) for row in self.needs]
+        return [np.flatnonzero(row) for row in self._needs.T]
