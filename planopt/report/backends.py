@@ -82,8 +82,9 @@ def run_pool(tasks: list[Task], jobs: int, on_done: OnDone) -> None:
                 on_done(future.result())
     except BaseException:
         # Interrupted: stop now; what finished is already stored by on_done.
+        processes = list((getattr(pool, "_processes", None) or {}).values())
         pool.shutdown(wait=False, cancel_futures=True)
-        for process in list(getattr(pool, "_processes", {}).values()):
+        for process in processes:
             process.terminate()
         raise
     pool.shutdown()

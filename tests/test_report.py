@@ -1,0 +1,151 @@
+"""planopt report: a tiny suite end to end, the CSV, the tables, caching, bad suites."""
+
+import csv
+import re
+
+import pytest
+import yaml
+
+from planopt.cli import main
+from planopt.report.suite import load_suite
+
+TINY = {
+    "name": "tiny",
+    "seeds": 2,
+    "solvers": {"uav_search": ["greedy", "sweep"], "robot_assignment": ["hungarian", "nearest"]},
+    "scenarios": [
+        {"scenario": "uav_search_small", "overrides": {"steps": 6}},
+        {"scenario": "jobshop", "label": "shop", "overrides": {"episodes": 2, "world.steps": 8}},
+    ],
+}
+
+
+def write_suite(tmp_path, suite, name="suite.yaml"):
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(suite))
+    return path
+
+
+def read_csv(path):
+    with path.open(newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_tiny_suite_end_to_end_then_rerun_skips_cached(tmp_path, capsys):
+    suite, out = write_suite(tmp_path, TINY), tmp_path / "out"
+    assert main(["report", str(suite), "--out", str(out), "--jobs", "2"]) == 0
+    assert "8 run now, 0 cached, 0 failed" in capsys.readouterr().out
+
+    rows = read_csv(out / "results.csv")
+    combos = {(r["scenario"], r["solver"], r["seed"]) for r in rows}
+    assert len(rows) == len(combos) == 2 * 2 * 2
+    assert {r["status"] for r in rows} == {"ok"}
+    search = [r for r in rows if r["kind"] == "uav_search"]
+    assert all(r["decisions"] == "6" and r["targets"] == "2" for r in search)
+    shop = [r for r in rows if r["scenario"] == "shop"]
+    assert all(float(r["episode_return"]) < 0 for r in shop)
+    assert all(float(r["assignment_gap"]) == 0.0 for r in shop if r["solver"] == "hungarian")
+    assert len(read_csv(out / "timing.csv")) == 8
+
+    md = (out / "report.md").read_text()
+    assert "planopt report " + str(suite) in md and "**Seeds:** 0, 1" in md
+    greedy = next(line for line in md.splitlines() if line.startswith("| greedy | heuristic | 2"))
+    captured = greedy.split(" | ")[3]
+    assert re.fullmatch(r"\d+\.\d\d( ± \d+\.\d\d)? / 2", captured), greedy
+    lines = md.splitlines()
+    hungarian = next(line for line in lines if line.startswith("| hungarian | exact | 2 x 2"))
+    assert re.search(r"\| -\d+\.\d\d ± \d+\.\d\d \|", hungarian), hungarian
+    for png in ("capture_0.png", "trajectories_0.png", "jobshop_1.png", "profile.png"):
+        assert (out / png).read_bytes()[:4] == b"\x89PNG"
+        assert f"]({png})" in md
+    html = (out / "report.html").read_text()
+    assert html.count('src="data:image/png;base64,') == 4
+    assert 'src="http' not in html and "Traceback" not in html
+
+    before = (out / "results.csv").read_bytes()
+    stamps = {p.name: p.stat().st_mtime_ns for p in (out / "runs").iterdir()}
+    assert main(["report", str(suite), "--out", str(out), "--jobs", "1"]) == 0
+    assert "0 run now, 8 cached" in capsys.readouterr().out
+    assert (out / "results.csv").read_bytes() == before
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "runs").iterdir()} == stamps
+
+    # A lost run is recomputed, alone, and gives the same row.
+    key = rows[3]["run_key"]
+    (out / "runs" / f"{key}.json").unlink()
+    assert main(["report", str(suite), "--out", str(out), "--jobs", "1"]) == 0
+    assert "1 run now, 7 cached" in capsys.readouterr().out
+    assert (out / "results.csv").read_bytes() == before
+
+
+BAD = [
+    ({"scenarios": [{"scenario": "nope.yaml"}]}, "scenarios[0].scenario", "no scenario file"),
+    ({"scenarios": [{"scenario": "uav_search_small", "solvers": ["greedy", "gready"]}]},
+     "scenarios[0].solvers[1]", "unknown solver 'gready'"),
+    ({"scenarios": [{"scenario": "uav_search_small", "solvers": ["hungarian"]}]},
+     "scenarios[0].solvers[0]", "for robot_assignment, not uav_search"),
+    ({"scenarios": [{"scenario": "uav_search_small", "overrides": {"world.gridd": [4, 4]}}]},
+     "scenarios[0].world.gridd", "unknown key"),
+    ({"scenarios": [{"scenario": "uav_search_small", "solvers": [
+        {"name": "greedy", "options": {"depth": 2}}]}]},
+     "scenarios[0].solvers[0].options", "unknown option 'depth'"),
+    ({"scenarios": [{"scenario": "uav_search_small", "solver": ["greedy"]}]},
+     "scenarios[0].solver", "unknown key"),
+    ({"seeds": [1, 1], "scenarios": [{"scenario": "uav_search_small"}]}, "(top level)",
+     "distinct"),
+    ({"scenarios": [{"scenario": "jobshop"}]}, "scenarios[0]", "no solvers for this"),
+    ({"scenarios": [{"scenario": "uav_search_small", "solvers": "all",
+                     "exclude": ["hungarian"]}]},
+     "scenarios[0].solvers.exclude[0]", "not a uav_search solver"),
+]
+
+
+@pytest.mark.parametrize(("suite", "field", "message"), BAD)
+def test_bad_suites_fail_at_once_with_exit_2(tmp_path, capsys, suite, field, message):
+    path = write_suite(tmp_path, {"name": "bad", "solvers": {"uav_search": ["greedy"]}, **suite})
+    out = tmp_path / "out"
+    assert main(["report", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {path}: {field}: "), err
+    assert message in err and "Traceback" not in err
+    assert not out.exists()          # nothing ran, nothing was written
+
+
+def test_missing_suite_file_and_bad_flags(tmp_path, capsys):
+    assert main(["report", str(tmp_path / "none.yaml")]) == 2
+    assert f"error: {tmp_path / 'none.yaml'}: no such file" in capsys.readouterr().err
+    path = write_suite(tmp_path, TINY)
+    assert main(["report", str(path), "--jobs", "0"]) == 2
+    assert "error: --jobs: must be at least 1" in capsys.readouterr().err
+
+
+def test_suite_expansion_labels_options_and_threads(tmp_path):
+    suite = load_suite(write_suite(tmp_path, {
+        "name": "x", "seeds": [3, 5],
+        "scenarios": [
+            {"scenario": "uav_search_small", "label": "s", "seeds": 1,
+             "solvers": ["greedy", {"name": "greedy", "label": "greedy-h2",
+                                    "options": {}, "time_limit": 0.5}]},
+            {"scenario": "jobshop_fixed", "solvers": ["milp", "hungarian"]},
+            {"scenario": "jobshop", "solvers": "all", "exclude": ["qp"]},
+        ]}))
+    assert suite.seeds == (0, 3, 5)
+    first = [r for r in suite.runs if r.scenario_label == "s"]
+    assert [(r.solver_label, r.seed) for r in first] == [("greedy", 0), ("greedy-h2", 0)]
+    assert first[1].scenario["solver"]["time_limit"] == 0.5
+    milp = next(r for r in suite.runs if r.scenario_label == "jobshop_fixed"
+                and r.solver_name == "milp")
+    # The file's own options stay with the file's solver; one thread per run is added.
+    assert milp.scenario["solver"]["options"] == {"forbidden": [[0, 4]], "num_workers": 1}
+    assert {r.seed for r in suite.runs if r.scenario_label == "jobshop_fixed"} == {3, 5}
+    shop = {r.solver_label for r in suite.runs if r.scenario_label == "jobshop"}
+    assert "hungarian" in shop and "nearest" in shop and "qp" not in shop
+    assert all(r.kind == "robot_assignment" for r in suite.runs if r.scenario_label == "jobshop")
+
+
+def test_packaged_suites_validate():
+    from planopt.scenario import SCENARIO_DIR
+
+    suites = sorted((SCENARIO_DIR / "suites").glob("*.yaml"))
+    assert suites
+    for path in suites:
+        assert load_suite(path).runs, path

@@ -1,0 +1,45 @@
+"""An interrupted planopt report keeps every finished run, and a rerun completes it."""
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import yaml
+
+SUITE = {"name": "slow", "seeds": 6,
+         "scenarios": [{"scenario": "uav_search_small", "overrides": {"steps": 40},
+                        "solvers": ["greedy"]}]}
+
+
+def test_interrupt_keeps_finished_runs_and_rerun_completes(tmp_path):
+    suite, out = tmp_path / "suite.yaml", tmp_path / "out"
+    suite.write_text(yaml.safe_dump(SUITE))
+    command = [sys.executable, "-m", "planopt", "report", str(suite), "--out", str(out)]
+    proc = subprocess.Popen(command + ["--jobs", "2", "--quiet"], stderr=subprocess.PIPE,
+                            text=True)
+    runs = out / "runs"
+    deadline = time.monotonic() + 120
+    while not (runs.is_dir() and list(runs.glob("*.json"))):
+        assert proc.poll() is None, proc.stderr.read()
+        assert time.monotonic() < deadline, "no run finished in 120 s"
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGINT)              # Ctrl-C
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "finished runs are kept" in err and "Traceback" not in err
+    kept = sorted(p.name for p in runs.glob("*.json"))
+    assert 1 <= len(kept) < 6
+    assert not list(runs.glob(".*.tmp"))           # no half-written file left behind
+    assert not (out / "results.csv").exists()
+
+    done = subprocess.run(command + ["--jobs", "1"], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert f"{6 - len(kept)} run now, {len(kept)} cached" in done.stdout
+    with (out / "results.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert sorted(r["seed"] for r in rows) == [str(s) for s in range(6)]
+    assert set(kept) <= {p.name for p in runs.glob("*.json")}

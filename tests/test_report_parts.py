@@ -1,0 +1,76 @@
+"""planopt report parts: run keys, trace round trips, statistics, rendering."""
+
+import numpy as np
+import pytest
+
+from planopt.report.cache import RunCache, decode_trace, encode_trace, run_key
+from planopt.report.document import Figure, Heading, Table, to_markdown
+from planopt.report.stats import band, mean_ci, performance_profile
+from planopt.scenario import parse_scenario, scenario_dict
+
+
+def _scenario(**overrides):
+    raw = {"kind": "uav_search", "steps": 3, "world": {"grid": [8, 8]}}
+    return scenario_dict(parse_scenario(raw, overrides=overrides))
+
+
+def test_run_key_changes_with_scenario_solver_and_seed_only():
+    base = run_key(_scenario())
+    assert base == run_key(_scenario())
+    assert len(base) == 16
+    for change in ({"seed": 1}, {"solver.name": "sweep"}, {"steps": 4},
+                   {"solver.horizon": 2}):
+        assert run_key(_scenario(**change)) != base, change
+
+
+def test_run_key_follows_the_bytes_of_files_options_name(tmp_path):
+    checkpoint = tmp_path / "policy.pt"
+    checkpoint.write_bytes(b"one")
+    scenario = _scenario()
+    scenario["solver"]["options"] = {"checkpoint": str(checkpoint)}
+    first = run_key(scenario)
+    checkpoint.write_bytes(b"two")
+    assert run_key(scenario) != first
+
+
+def test_trace_round_trip_keeps_arrays_and_types(tmp_path):
+    trace = {"trajectory": np.arange(12).reshape(3, 2, 2), "alive": np.array([True, False]),
+             "p": np.linspace(0, 1, 4).reshape(2, 2), "empty": np.zeros((0, 2)),
+             "captures": [(3, 1, 2)], "names": ["radar"], "steps": np.int64(5)}
+    cache = RunCache(tmp_path)
+    cache.store("k", {"metrics": {}}, encode_trace(trace))
+    assert cache.has("k")
+    back = cache.load("k").trace
+    for name in ("trajectory", "alive", "p", "empty"):
+        assert back[name].dtype == trace[name].dtype
+        np.testing.assert_array_equal(back[name], trace[name])
+    assert back["captures"] == [[3, 1, 2]] and back["steps"] == 5
+    assert decode_trace(encode_trace(trace))["p"].shape == (2, 2)
+    cache.drop("k")
+    assert not cache.has("k")
+
+
+def test_mean_ci_matches_student_t():
+    mean, half = mean_ci([1.0, 2.0, 3.0])
+    assert mean == 2.0
+    assert half == pytest.approx(4.302652729911275 * 1.0 / np.sqrt(3))
+    assert mean_ci([4.0]) == (4.0, None)
+    assert mean_ci([]) == (None, None)
+    m, lo, hi = band(np.array([[0.0, 1.0], [2.0, 3.0]]))
+    np.testing.assert_allclose(m, [1.0, 2.0])
+    assert (lo < m).all() and (hi > m).all()
+
+
+def test_performance_profile_shares():
+    times = {"fast": {"a": 1.0, "b": 1.0}, "slow": {"a": 2.0, "b": 4.0}, "part": {"a": 1.0}}
+    taus, shares = performance_profile(times)
+    at = {tau: i for i, tau in enumerate(taus)}
+    assert shares["fast"][0] == 1.0
+    assert shares["slow"][at[2.0]] == 0.5 and shares["slow"][at[4.0]] == 1.0
+    assert shares["part"][-1] == 0.5      # never run on b: counts as not decided
+
+
+def test_markdown_rendering():
+    text = to_markdown([Heading(2, "T"), Table(("a", "b"), (("x|y", "1.0"),), "cap"),
+                        Figure("f.png", "a figure")])
+    assert "## T" in text and "| x\\|y | 1.0 |" in text and "![a figure](f.png)" in text
