@@ -57,7 +57,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
             check_writable(path, args.force, flag)
     scenario = load_scenario(args.scenario, overrides=_overrides(args))
     module = model_module(scenario.kind)
-    result = module.run_scenario(scenario, quiet=args.quiet)
+    try:
+        result = module.run_scenario(scenario, quiet=args.quiet)
+    except InputError as exc:  # e.g. a solver option: name the file it came from
+        raise (exc if exc.source else exc.with_source(args.scenario or "scenario")) from None
     console = Console()
     if not args.quiet:
         table = Table(title=f"{scenario.kind} '{scenario.name}': solver {result.solver['name']},"

@@ -428,7 +428,6 @@ def parse_scenario(raw: Any, source: str = "<scenario>",
 
     try:
         solvers.check_solver(scenario.solver.name, kind)
-        solvers.check_options(scenario.solver.name, kind, scenario.solver.options)
     except InputError as exc:
         raise exc.with_source(source) from None
     return scenario

@@ -156,12 +156,6 @@ def _check_option_names(cls: type, name: str, options: dict[str, Any],
                          f"{', '.join(allowed) or '(none)'}", field="solver.options")
 
 
-def check_options(name: str, model: str, options: dict[str, Any]) -> None:
-    """Raise InputError if ``options`` names a keyword the solver does not take (the
-    values are checked when the solver is built)."""
-    _check_option_names(_load_class(name, model), name, dict(options or {}))
-
-
 def make_solver(name: str, options: dict[str, Any] | None = None, *, model: str | None = None,
                 **common: Any) -> Solver:
     """Build a registered solver from its options.
