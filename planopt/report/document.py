@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 
@@ -37,6 +38,15 @@ class Figure:
 Block = Heading | Paragraph | Code | Table | Figure
 
 
+_NUMBER = re.compile(r"^([-+]?\d|–$)")
+
+
+def numeric_columns(table: Table) -> list[bool]:
+    """Columns whose every cell is a number (or –): these are right-aligned."""
+    return [bool(table.rows) and all(_NUMBER.match(row[i]) for row in table.rows)
+            for i in range(len(table.header))]
+
+
 def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
@@ -55,8 +65,8 @@ def to_markdown(blocks: list[Block]) -> str:
             if block.caption:
                 lines.append(f"*{block.caption}*\n")
             lines.append("| " + " | ".join(_cell(h) for h in block.header) + " |")
-            lines.append("|" + "|".join("---" if i == 0 else "---:"
-                                        for i in range(len(block.header))) + "|")
+            lines.append("|" + "|".join("---:" if right else "---"
+                                        for right in numeric_columns(block)) + "|")
             lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in block.rows]
             out.append("\n".join(lines))
         elif isinstance(block, Figure):

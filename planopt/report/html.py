@@ -7,7 +7,15 @@ import html
 import re
 from pathlib import Path
 
-from planopt.report.document import Block, Code, Figure, Heading, Paragraph, Table
+from planopt.report.document import (
+    Block,
+    Code,
+    Figure,
+    Heading,
+    Paragraph,
+    Table,
+    numeric_columns,
+)
 
 STYLE = """
 body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 2em auto;
@@ -17,8 +25,8 @@ h2 { border-bottom: 1px solid #eee; margin-top: 2em; }
 table { border-collapse: collapse; margin: .6em 0 1.4em; font-size: 13px; }
 th, td { border: 1px solid #ccc; padding: 3px 8px; }
 th { background: #f3f3f3; }
-td { text-align: right; font-variant-numeric: tabular-nums; }
-td:first-child { text-align: left; }
+td { text-align: left; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; }
 caption { caption-side: top; text-align: left; font-style: italic; padding-bottom: 4px; }
 figure { margin: 1em 0 2em; }
 figure img { max-width: 100%; border: 1px solid #eee; }
@@ -51,7 +59,10 @@ def to_html(blocks: list[Block], title: str, out_dir: Path) -> str:
             body.append(f"<pre>{html.escape(block.text)}</pre>")
         elif isinstance(block, Table):
             rows = ["<tr>" + "".join(f"<th>{_inline(h)}</th>" for h in block.header) + "</tr>"]
-            rows += ["<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in row) + "</tr>"
+            numeric = numeric_columns(block)
+            rows += ["<tr>" + "".join(f"<td class=\"num\">{_inline(c)}</td>" if right else
+                                      f"<td>{_inline(c)}</td>"
+                                      for c, right in zip(row, numeric, strict=True)) + "</tr>"
                      for row in block.rows]
             caption = f"<caption>{_inline(block.caption)}</caption>" if block.caption else ""
             body.append(f"<table>{caption}\n" + "\n".join(rows) + "\n</table>")
