@@ -15,4 +15,7 @@ if ! .venv/bin/python -c "import torch" 2>/dev/null; then
          --index-url https://download.pytorch.org/whl/cpu 2>/dev/null \
     || "${PIP[@]}" install "torch>=2.3"
 fi
-"${PIP[@]}" install -e ".[test]"
+# With the optional Ray backend (planopt[ray], for `planopt report --backend ray` and its
+# test); where Ray cannot be installed, without it: that test then skips.
+"${PIP[@]}" install -e ".[test,ray]" \
+  || { echo "setup.sh: installing without Ray" >&2; "${PIP[@]}" install -e ".[test]"; }
