@@ -29,7 +29,8 @@ def cost_matrix(robot_pos: np.ndarray, machine_pos: np.ndarray, needs: np.ndarra
     tasks = task_indices(needs)
     robot_pos = np.asarray(robot_pos, dtype=float)
     target = np.asarray(machine_pos, dtype=float)[tasks]
-    dist = np.linalg.norm(robot_pos[:, None, :] - target[None, :, :], axis=-1)
+    dist = np.hypot(robot_pos[:, 0, None] - target[None, :, 0],
+                    robot_pos[:, 1, None] - target[None, :, 1])
     return np.asarray(priority, dtype=float)[tasks][None, :] * dist, tasks
 
 
@@ -61,10 +62,14 @@ def batch_assignment_cost(robot_pos: np.ndarray, machine_pos: np.ndarray, needs:
     needs = np.asarray(needs, dtype=bool)
     priority = np.where(needs, np.asarray(priority, dtype=float), 0.0)
     assignment = np.asarray(assignment, dtype=int)
-    m = machine_pos.shape[1]
-    dist = np.linalg.norm(robot_pos[:, :, None, :] - machine_pos[:, None, :, :], axis=-1)
-    chosen = assignment[:, :, None] == np.arange(m)[None, None, :]                 # (B, n, m)
-    served_dist = np.where(chosen, dist, np.inf).min(axis=1)                       # (B, m)
+    b, m = machine_pos.shape[:2]
+    # Only the chosen pairs' distances: O(B n), not O(B n m).
+    episode = np.broadcast_to(np.arange(b)[:, None], assignment.shape)
+    target = machine_pos[episode, np.maximum(assignment, 0)]                   # (B, n, 2)
+    dist = np.sqrt(np.sum((robot_pos - target) ** 2, axis=-1))
+    chosen = assignment >= 0
+    served_dist = np.full((b, m), np.inf)
+    np.minimum.at(served_dist, (episode[chosen], assignment[chosen]), dist[chosen])
     per_machine = priority * np.where(np.isfinite(served_dist), served_dist, UNSERVED_DISTANCE)
     return per_machine.sum(axis=1)
 

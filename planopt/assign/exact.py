@@ -17,6 +17,8 @@ from planopt.assign.problem import AssignmentProblem
 from planopt.errors import InputError
 from planopt.solvers import Decision
 
+COST_SCALE = 1e8  # the largest integer objective coefficient CP-SAT sees
+
 
 def reduced_costs(problem: AssignmentProblem) -> np.ndarray:
     """(n, m_Y) C_ij - U_j: what serving task j by robot i saves against leaving it."""
@@ -27,7 +29,10 @@ def hungarian_assignment(problem: AssignmentProblem) -> list[int]:
     """An optimal per-robot machine assignment (-1 = none) by scipy's linear_sum_assignment."""
     if problem.n_tasks == 0:
         return [-1] * problem.n_robots
-    rows, cols = linear_sum_assignment(reduced_costs(problem))
+    # With robots for every task all tasks are served, so the unserved costs U_j are a
+    # constant and C itself is the matrix (the same optimum; scipy also runs faster on it).
+    matrix = problem.costs if problem.n_robots >= problem.n_tasks else reduced_costs(problem)
+    rows, cols = linear_sum_assignment(matrix)
     return problem.assignment_from_pairs(rows, cols)
 
 
@@ -35,9 +40,7 @@ def empty_decision(problem: AssignmentProblem, started: float) -> Decision | Non
     """The decision when there is nothing to assign, else None."""
     if problem.n_tasks and problem.n_robots:
         return None
-    plan = [-1] * problem.n_robots
-    cost = problem.cost(plan)
-    return problem.decision(plan, "optimal", started, bound=cost)
+    return problem.decision([-1] * problem.n_robots, "optimal", started, bound="objective")
 
 
 class HungarianSolver:
@@ -54,7 +57,7 @@ class HungarianSolver:
             return trivial
         plan = hungarian_assignment(problem)
         # An exact algorithm: its own optimum is the bound (LP duality certifies it).
-        return problem.decision(plan, "optimal", started, bound=problem.cost(plan))
+        return problem.decision(plan, "optimal", started, bound="objective")
 
 
 def allowed_pairs(problem: AssignmentProblem, forbidden: Sequence[Sequence[int]],
@@ -133,7 +136,7 @@ class MilpSolver:
         reduced = reduced_costs(problem)
         # CP-SAT needs integers: scale so the largest coefficient is ~1e8. Each task adds
         # exactly one rounded term, so the rounding moves the optimum by < m_Y * 0.5 / scale.
-        scale = 1e8 / max(float(np.abs(reduced).max()), 1e-12)
+        scale = COST_SCALE / max(float(np.abs(reduced).max()), 1e-12)
         weights = np.rint(reduced * scale).astype(np.int64)
         model = cp_model.CpModel()
         pairs = [(i, k) for i in range(n) for k in range(problem.n_tasks) if allowed[i, k]]
@@ -168,6 +171,11 @@ class MilpSolver:
         solver.parameters.max_time_in_seconds = max(self.time_limit - (time.perf_counter()
                                                                        - started), 0.01)
         solver.parameters.num_workers = self.num_workers
+        # The assignment LP is integral, so the root LP does the work: presolve only costs
+        # time here (50 x 50 with side constraints: ~6 s with it, ~0.4 s without), and the
+        # full linearisation lets the LP see every constraint.
+        solver.parameters.cp_model_presolve = False
+        solver.parameters.linearization_level = 2
         solver.parameters.random_seed = self.seed
         code = solver.Solve(model)
         info = {"cp_sat_status": solver.StatusName(code), "variables": len(x)}

@@ -72,10 +72,13 @@ class AssignmentProblem:
         return out
 
     def decision(self, assignment, status: Status, started: float,
-                 bound: float | None = None, info: dict | None = None) -> Decision:
-        """A Decision whose objective is the evaluator's cost of ``assignment``."""
+                 bound: float | str | None = None, info: dict | None = None) -> Decision:
+        """A Decision whose objective is the evaluator's cost of ``assignment``;
+        ``bound="objective"`` states that the objective itself is proven optimal."""
         assignment = [int(j) for j in assignment]
         objective = self.cost(assignment)
+        if bound == "objective":
+            bound = objective
         return Decision(sense="min", objective=objective, status=status, plan=assignment,
                         bound=bound, gap=relative_gap(objective, bound),
                         solve_s=time.perf_counter() - started, info=info)
