@@ -32,7 +32,13 @@ def read_csv(path):
 
 
 def test_tiny_suite_end_to_end_then_rerun_skips_cached(tmp_path, capsys):
-    suite, out = write_suite(tmp_path, TINY), tmp_path / "out"
+    for seed in (0, 1):
+        (tmp_path / f"log{seed}.csv").write_text(
+            "episodes,eval_return\n" + "".join(f"{e},{-30 + e / 10 + seed}\n"
+                                               for e in (10, 20, 30)))
+    suite = write_suite(tmp_path, {**TINY, "training": [{"label": "att-sched",
+                                                         "logs": "log*.csv"}]})
+    out = tmp_path / "out"
     assert main(["report", str(suite), "--out", str(out), "--jobs", "2"]) == 0
     assert "8 run now, 0 cached, 0 failed" in capsys.readouterr().out
 
@@ -55,11 +61,12 @@ def test_tiny_suite_end_to_end_then_rerun_skips_cached(tmp_path, capsys):
     lines = md.splitlines()
     hungarian = next(line for line in lines if line.startswith("| hungarian | exact | 2 x 2"))
     assert re.search(r"\| -\d+\.\d\d ± \d+\.\d\d \|", hungarian), hungarian
-    for png in ("capture_0.png", "trajectories_0.png", "jobshop_1.png", "profile.png"):
+    for png in ("capture_0.png", "trajectories_0.png", "jobshop_1.png", "profile.png",
+                "training.png"):
         assert (out / png).read_bytes()[:4] == b"\x89PNG"
         assert f"]({png})" in md
     html = (out / "report.html").read_text()
-    assert html.count('src="data:image/png;base64,') == 4
+    assert html.count('src="data:image/png;base64,') == 5
     assert 'src="http' not in html and "Traceback" not in html
 
     before = (out / "results.csv").read_bytes()

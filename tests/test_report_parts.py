@@ -74,3 +74,21 @@ def test_markdown_rendering():
     text = to_markdown([Heading(2, "T"), Table(("a", "b"), (("x|y", "1.0"),), "cap"),
                         Figure("f.png", "a figure")])
     assert "## T" in text and "| x\\|y | 1.0 |" in text and "![a figure](f.png)" in text
+
+
+def test_training_curve_reads_logs_of_each_seed(tmp_path):
+    from planopt.report.suite import TrainingLogs
+    from planopt.report.training import training_curve
+
+    files = []
+    for seed, values in enumerate(([-30, -20, -10], [-28, -22, -12, -9])):
+        path = tmp_path / f"seed{seed}.csv"
+        rows = "".join(f"{100 * (i + 1)},{v},\n" for i, v in enumerate(values))
+        path.write_text("episodes,eval_return,critic_loss\n" + rows)
+        files.append(str(path))
+    label, x_name, y_name, x, runs = training_curve(
+        TrainingLogs("att-sched", tuple(files), "episodes", None))
+    assert (label, x_name, y_name) == ("att-sched", "episodes", "eval_return")
+    np.testing.assert_array_equal(x, [100, 200, 300])          # the shortest log's points
+    np.testing.assert_array_equal(runs, [[-30, -20, -10], [-28, -22, -12]])
+    assert training_curve(TrainingLogs("none", (), "episodes", None)) is None

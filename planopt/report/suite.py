@@ -62,7 +62,7 @@ class TrainingEntry(_Spec):
 
     label: str
     logs: str | list[str] = Field(description="glob(s) relative to the suite file")
-    x: str = "episode"
+    x: str = "episodes"
     y: str | None = Field(None, description="column to draw (default: the first of"
                                             " eval_return, return, episode_return)")
 
