@@ -1,0 +1,73 @@
+"""The go-to-goal controller and the episode loop it serves."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planopt.assign.controller import go_to_goal, goals_from_assignment
+from planopt.assign.env import JobShopEnv
+from planopt.assign.episode import run_episodes
+from planopt.scenario import AssignWorldSpec, MachineSpec, parse_scenario
+
+
+def test_robots_reach_their_goals_and_hold():
+    world = AssignWorldSpec(robots=[(-0.9, -0.9), (0.9, 0.9)], machines_collide=False,
+                            machines=[MachineSpec(pos=(0.5, -0.5), needs=True, priority=1)])
+    env = JobShopEnv(world)
+    env.reset()
+    goals = np.array([[[0.5, -0.5], [-0.3, 0.6]]])
+    for _ in range(30):
+        actions = go_to_goal(env.robot_pos, env.robot_vel, goals)
+        assert np.all(np.abs(actions) <= 1.0)
+        env.step(actions)
+    np.testing.assert_allclose(env.robot_pos, goals, atol=1e-3)
+    assert np.all(np.abs(env.robot_vel) < 1e-2)
+
+
+def test_unassigned_robots_hold_position():
+    pos = np.array([[[0.1, 0.2], [0.3, 0.4]]])
+    machines = np.array([[[0.9, 0.9], [-0.9, -0.9]]])
+    goals = goals_from_assignment(pos, machines, np.array([[1, -1]]))
+    np.testing.assert_allclose(goals, [[[-0.9, -0.9], [0.3, 0.4]]])
+
+
+def test_steering_cuts_machine_contacts_on_a_blocked_line():
+    # A non-needing machine sits right on the robot's straight line to its task.
+    world = AssignWorldSpec(robots=[(0.0, -0.9)], machines=[
+        MachineSpec(pos=(0.0, 0.0), needs=False), MachineSpec(pos=(0.0, 0.8), needs=True,
+                                                              priority=1)])
+    contacts = {}
+    for steer in (False, True):
+        env = JobShopEnv(world)
+        env.reset()
+        total = 0
+        for _ in range(50):
+            goal = np.array([[[0.0, 0.8]]])
+            if steer:
+                actions = go_to_goal(env.robot_pos, env.robot_vel, goal, env.machine_pos,
+                                     np.array([[1]]))
+            else:
+                actions = go_to_goal(env.robot_pos, env.robot_vel, goal)
+            total += int(env.step(actions)[3]["machine_contacts"][0])
+        contacts[steer] = total
+    assert contacts[True] < contacts[False]
+
+
+def test_a_solver_with_act_drives_the_robots_itself():
+    class StandStill:
+        name, kind, model = "hungarian", "learned", "robot_assignment"
+
+        def plan(self, problem):
+            from planopt.assign.exact import HungarianSolver
+
+            return HungarianSolver().plan(problem)
+
+        def act(self, obs, assignment):
+            assert obs.shape[:2] == assignment.shape
+            return np.zeros(obs.shape[:2] + (2,))
+
+    scenario = parse_scenario({"kind": "robot_assignment", "episodes": 2,
+                               "world": {"steps": 5, "machines_collide": False}})
+    result = run_episodes(scenario, solver=StandStill())
+    assert result.metrics["distance_travelled"] < 1e-9  # only soft-contact drift
+    assert result.metrics["optimal_assignment_rate"] == 1.0
