@@ -1,0 +1,132 @@
+"""``att-sched`` and ``maddpg`` as planopt solvers for robot_assignment.
+
+planopt loads these classes to validate solver names, so this module must not import
+torch: it is imported inside the methods, when a solver is built.
+
+Each solver loads a checkpoint (option ``checkpoint:``, default the committed one in
+``learned/checkpoints/``) written by ``planopt train``. ``plan(problem)`` returns the
+scheduler's assignment (att-sched; plain MADDPG assigns nothing, every robot -1) as a
+Decision costed by planopt's evaluator; ``act(obs, assignment)`` gives the actors'
+actions, which the episode runner uses instead of its go-to-goal controller.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from planopt.errors import InputError
+
+CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
+FORMAT = "planopt.learned/1"
+FIELD = "solver.options.checkpoint"
+
+
+def load_checkpoint(path: str | Path, algorithm: str) -> dict[str, Any]:
+    """Read a ``policy.pt`` written by ``planopt train``; InputError (exit 2) if it is
+    missing, unreadable, of another format or of another algorithm."""
+    import torch
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"checkpoint {path} not found; train one with `planopt train"
+                         f" {algorithm} --out DIR` and pass checkpoint: DIR/policy.pt",
+                         field=FIELD)
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many kinds for a bad file
+        raise InputError(f"checkpoint {path} cannot be read ({type(exc).__name__}: {exc})",
+                         field=FIELD) from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise InputError(f"checkpoint {path} is not a {FORMAT} file", field=FIELD)
+    if data.get("algorithm") != algorithm:
+        raise InputError(f"checkpoint {path} holds a {data.get('algorithm')} policy, not"
+                         f" {algorithm}", field=FIELD)
+    return data
+
+
+class _LearnedSolver:
+    kind: ClassVar[str] = "learned"
+    model: ClassVar[str] = "robot_assignment"
+    name: ClassVar[str]
+
+    def __init__(self, checkpoint: str | None = None, decode: str | None = None):
+        import torch
+
+        from learned.attsched import Config, Dims, Learner
+
+        self.checkpoint = Path(checkpoint) if checkpoint else CHECKPOINT_DIR / f"{self.name}.pt"
+        data = load_checkpoint(self.checkpoint, self.name)
+        try:
+            config = Config.from_dict(data["config"])
+            self.dims = Dims(**data["dims"])
+            self._learner = Learner(config, self.dims, with_buffer=False)
+            self._learner.load_policy_state(data["policy"])
+        except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+            raise InputError(f"checkpoint {self.checkpoint} does not fit this planopt"
+                             f" ({type(exc).__name__}: {exc})", field=FIELD) from None
+        if decode is not None and decode not in ("argmax", "hungarian"):
+            raise ValueError(f"decode must be argmax or hungarian, got {decode!r}")
+        self.decode = decode or config.decode
+        self.trained = data.get("trained", {})
+        self._torch = torch
+
+    def _check(self, n: int, m: int, tasks: int) -> None:
+        d = self.dims
+        if (n, m, tasks) != (d.n, d.m, d.tasks):
+            raise InputError(f"checkpoint {self.checkpoint} was trained for {d.n} robots,"
+                             f" {d.m} machines, {d.tasks} needing; this scenario has {n},"
+                             f" {m}, {tasks}", field=FIELD)
+
+    def plan(self, problem):
+        """The t-step assignment: per robot a machine index (-1 = none)."""
+        started = time.perf_counter()
+        self._check(problem.n_robots, problem.machine_pos.shape[0], problem.n_tasks)
+        if self._learner.scheduler is None:
+            return problem.decision([-1] * problem.n_robots, "heuristic", started,
+                                    info={"note": "plain MADDPG assigns no tasks"})
+        torch = self._torch
+        robots = torch.tensor(problem.robot_pos, dtype=torch.float32)[None]
+        tasks = torch.as_tensor(np.concatenate(
+            [problem.machine_pos[problem.tasks], problem.priority[problem.tasks, None]], 1),
+            dtype=torch.float32)[None]
+        from learned.attsched import decode
+
+        with torch.no_grad():
+            chosen = decode(self._learner.scheduler(robots, tasks), self.decode)[0].numpy()
+        return problem.decision(problem.tasks[chosen], "heuristic", started,
+                                info={"decode": self.decode})
+
+    def act(self, obs: np.ndarray, assignment: np.ndarray) -> np.ndarray:
+        """Actions (B, n, 2) in [-1, 1] for obs (B, n, obs_dim) and the runner's current
+        assignment (B, n) (machine indices, -1 = none: that robot gets its argmax task)."""
+        torch = self._torch
+        obs_t = torch.as_tensor(np.asarray(obs), dtype=torch.float32)
+        if obs_t.shape[1:] != (self.dims.n, self.dims.obs_dim):
+            raise InputError(f"checkpoint {self.checkpoint} expects observations"
+                             f" ({self.dims.n}, {self.dims.obs_dim}), got"
+                             f" {tuple(obs_t.shape[1:])}", field=FIELD)
+        learner = self._learner
+        tasks = torch.zeros(obs_t.shape[:2], dtype=torch.long)
+        if learner.scheduler is not None:
+            _, _, order = learner.split(obs_t)  # (B, M) machine index of each task
+            given = torch.as_tensor(np.asarray(assignment), dtype=torch.long)
+            match = order[:, None, :] == given[:, :, None]  # (B, n, M)
+            fallback = learner.schedule(obs_t, "argmax")
+            tasks = torch.where(match.any(-1), match.int().argmax(-1), fallback)
+        return learner.act(obs_t, tasks).numpy().astype(np.float64)
+
+
+class AttSchedSolver(_LearnedSolver):
+    """Att-Sched (paper): attention scheduler + MADDPG actors, from a trained checkpoint."""
+
+    name = "att-sched"
+
+
+class MaddpgSolver(_LearnedSolver):
+    """Plain MADDPG (paper's comparison): actors without a scheduler, from a checkpoint."""
+
+    name = "maddpg"

@@ -1,0 +1,125 @@
+"""Training, checkpoints, resume and the learned solvers (tiny runs, a few seconds)."""
+
+import csv
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from learned.attsched import Config, Dims, Learner, UpdateStats, collect_iteration  # noqa: E402
+from learned.solvers import AttSchedSolver, MaddpgSolver  # noqa: E402
+from learned.train import train  # noqa: E402
+from planopt.assign.env import JobShopEnv  # noqa: E402
+from planopt.assign.problem import problem_from_env  # noqa: E402
+from planopt.errors import InputError  # noqa: E402
+from planopt.scenario import AssignWorldSpec  # noqa: E402
+
+torch.set_num_threads(1)
+
+WORLD = AssignWorldSpec(steps=4)
+TINY = dict(n_envs=4, batch_size=16, buffer_size=200, learning_starts=16, update_every=2,
+            eval_every=4, eval_episodes=3, checkpoint_every=4, actor_units=(8,),
+            critic_units=(8,), encoder_units=4, query_units=4)
+
+
+def tiny(algorithm, **overrides):
+    return Config(algorithm=algorithm, **{**TINY, **overrides})
+
+
+@pytest.mark.parametrize("algorithm", ["att-sched", "maddpg"])
+def test_one_training_iteration_runs(algorithm):
+    config = tiny(algorithm)
+    env = JobShopEnv(WORLD, batch=config.n_envs)
+    learner = Learner(config, Dims.of_env(env))
+    before = [p.detach().clone() for p in learner.actor.parameters()]
+    stats = UpdateStats()
+    returns = collect_iteration(learner, env, 0, 0, stats)
+    returns = collect_iteration(learner, env, 1, 4, stats)
+    assert returns.shape == (4,) and np.all(np.isfinite(returns))
+    assert learner.buffer.size == 2 * 4 * WORLD.steps
+    assert stats.updates > 0 and np.isfinite(stats.critic_loss)
+    assert any(not torch.equal(a, b) for a, b in zip(before, learner.actor.parameters(),
+                                                      strict=True))
+
+
+@pytest.mark.parametrize("algorithm,solver_cls", [("att-sched", AttSchedSolver),
+                                                  ("maddpg", MaddpgSolver)])
+def test_save_load_act_gives_the_same_actions(tmp_path, algorithm, solver_cls):
+    config = tiny(algorithm, episodes=8)
+    train(config, WORLD, tmp_path, quiet=True)
+    state = torch.load(tmp_path / "resume.pt", weights_only=False)
+    learner = Learner(config, Dims(**state["dims"]))
+    learner.load_training_state(state["learner"])
+    solver = solver_cls(checkpoint=str(tmp_path / "policy.pt"))
+    env = JobShopEnv(WORLD, batch=5, seed=11)
+    obs = env.reset()
+    plans = np.array([solver.plan(problem_from_env(env, e)).plan for e in range(5)])
+    obs_t = torch.as_tensor(obs, dtype=torch.float32)
+    expected = learner.act(obs_t, learner.schedule(obs_t)).numpy()
+    np.testing.assert_allclose(solver.act(obs, plans), expected, rtol=0, atol=1e-6)
+    if algorithm == "att-sched":
+        _, _, order = learner.split(obs_t)
+        assert np.array_equal(plans, torch.gather(order, 1, learner.schedule(obs_t)).numpy())
+    else:
+        assert np.all(plans == -1)
+
+
+@pytest.mark.parametrize("algorithm", ["att-sched", "maddpg"])
+def test_interrupted_and_resumed_run_equals_an_uninterrupted_one(tmp_path, algorithm):
+    # eval every 2 iterations, checkpoint every iteration: the interruption falls between
+    # log rows, so the saved partial sums must carry over too
+    config = tiny(algorithm, episodes=16, eval_every=8)
+    whole = train(config, WORLD, tmp_path / "whole", quiet=True)
+    train(config, WORLD, tmp_path / "cut", quiet=True, stop_after=1)
+    resumed = train(config, WORLD, tmp_path / "cut", resume=True, quiet=True)
+    timing = {"wall_s", "train_s", "cpu_s"}
+    assert {k: v for k, v in resumed.items() if k not in timing} == \
+        {k: v for k, v in whole.items() if k not in timing}
+    a = torch.load(tmp_path / "whole" / "policy.pt", weights_only=True)["policy"]
+    b = torch.load(tmp_path / "cut" / "policy.pt", weights_only=True)["policy"]
+    for key in a["actor"]:
+        assert torch.equal(a["actor"][key], b["actor"][key])
+    def log(run):
+        rows = list(csv.DictReader(open(tmp_path / run / "log.csv")))
+        return [{k: v for k, v in row.items() if k not in timing} for row in rows]
+
+    assert [row["episodes"] for row in log("cut")] == ["0", "8", "16"]
+    assert log("cut") == log("whole")
+
+
+def test_missing_or_mismatched_checkpoint_is_an_input_error(tmp_path):
+    with pytest.raises(InputError, match="not found"):
+        AttSchedSolver(checkpoint=str(tmp_path / "nope.pt"))
+    train(tiny("maddpg", episodes=4), WORLD, tmp_path, quiet=True)
+    with pytest.raises(InputError, match="maddpg policy, not att-sched"):
+        AttSchedSolver(checkpoint=str(tmp_path / "policy.pt"))
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(InputError, match="cannot be read"):
+        MaddpgSolver(checkpoint=str(tmp_path / "junk.pt"))
+    solver = MaddpgSolver(checkpoint=str(tmp_path / "policy.pt"))
+    bigger = JobShopEnv(AssignWorldSpec(robots=4), batch=1, seed=0)
+    bigger.reset()
+    with pytest.raises(InputError, match="trained for 3 robots"):
+        solver.plan(problem_from_env(bigger, 0))
+
+
+def test_solve_with_a_missing_checkpoint_exits_2(tmp_path):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("kind: robot_assignment\nepisodes: 1\nworld: {steps: 2}\n"
+                        "solver: {name: att-sched, options: {checkpoint: missing.pt}}\n")
+    run = subprocess.run([sys.executable, "-m", "planopt", "solve", str(scenario), "--quiet"],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert run.returncode == 2, run.stderr
+    assert "checkpoint" in run.stderr and "Traceback" not in run.stderr
+
+
+def test_solver_classes_load_without_torch():
+    code = ("import sys; from planopt.solvers import solver_info;"
+            " [solver_info(n) for n in ('att-sched', 'maddpg')];"
+            " from planopt.cli import build_parser; build_parser();"
+            " assert 'torch' not in sys.modules, 'torch was imported'")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
