@@ -79,7 +79,7 @@ def solve_window(window: Window, solver: str = "milp", options: dict[str, Any] |
                  *, time_limit: float | None = None, seed: int | None = None) -> Decision:
     """Plan ``window`` with a registered solver; ``time_limit``/``seed`` default to the
     window's."""
-    built = make_solver(solver, options,
+    built = make_solver(solver, options, model="uav_search",
                         time_limit=window.time_limit if time_limit is None else time_limit,
                         seed=window.seed if seed is None else seed)
     return built.plan(window)
@@ -93,7 +93,8 @@ def states_along(scenario: UavSearchScenario | str | Path | dict | None = None,
     scenario = load(scenario)
     params = SearchParams.from_scenario(scenario)
     world = World(params, scenario.seed)
-    planner = make_solver(solver, time_limit=scenario.solver.time_limit, seed=scenario.seed)
+    planner = make_solver(solver, model="uav_search", time_limit=scenario.solver.time_limit,
+                          seed=scenario.seed)
     for t in range(steps if steps is not None else scenario.steps):
         if t % every == 0:
             yield SearchState.from_world(world)

@@ -22,13 +22,21 @@ from dataclasses import dataclass
 import numpy as np
 from ortools.sat.python import cp_model
 
-from planopt.search.linear_model import WindowModel, build_model
+from planopt.search.fixing import lp_bound
+from planopt.search.linear_model import WindowModel, build_model, restrict
+from planopt.search.rounding import polish, round_and_repair
 from planopt.search.window import Window
 from planopt.solvers import Decision, make_solver
 
 # Largest scaled |J| of a group: integer objective values stay exactly representable in
 # doubles (CP-SAT's LP) with room to spare.
-_SCALED_MAX = 2.0 ** 40
+_SCALED_MAX = 2.0 ** 48
+# A group with less time than this is not handed to CP-SAT (its start-up alone costs more).
+_MIN_BUDGET = 0.01
+# Share of the time limit kept for evaluating and reporting the plan after the solves.
+_RESERVE = 0.03
+# lp_fixing=None (auto) runs the LP stage only on models with more paths than this.
+_LP_FIXING_PATHS = 2000
 # Relative float slack for summation-order differences between the model and the evaluator.
 _FLOAT_SLACK = 1e-12
 
@@ -37,6 +45,8 @@ _FLOAT_SLACK = 1e-12
 class GroupResult:
     flat_paths: np.ndarray   # chosen flat path per UAV of the group
     bound: float             # valid upper bound on the group's true value
+    model_value: float       # CP-SAT's objective of the plan, unscaled
+    rounding: float          # E_pos + E_neg: how far model_value may be from the true value
     proven: bool             # CP-SAT proved its integer optimum
     timed_out: bool
 
@@ -55,7 +65,7 @@ class MilpSolver:
 
     def __init__(self, time_limit: float = 10.0, relative_gap: float = 0.0, workers: int = 1,
                  seed: int = 0, hint: str | None = "greedy", optimality_tol: float = 1e-10,
-                 log: bool = False):
+                 lp_fixing: bool | None = True, log: bool = False):
         if time_limit <= 0:
             raise ValueError(f"time_limit must be > 0 seconds, got {time_limit}")
         if not 0.0 <= relative_gap < 1.0:
@@ -69,36 +79,70 @@ class MilpSolver:
         self.seed = int(seed)
         self.hint = hint
         self.optimality_tol = float(optimality_tol)
+        self.lp_fixing = lp_fixing
         self.log = bool(log)
 
     def plan(self, window: Window) -> Decision:
         started = time.perf_counter()
         deadline = started + self.time_limit
         model = build_model(window)
-        hint = (window.choice_of(make_solver(self.hint).plan(window).plan) if self.hint
-                else None)
-        fallback = hint if hint is not None else _any_plan(window)
-        flat = model.flat(model.lift(fallback)).copy()
+        if self.hint:
+            greedy = make_solver(self.hint, model="uav_search")
+            incumbent = model.lift(window.choice_of(greedy.plan(window).plan))
+        else:
+            incumbent = model.lift(_any_plan(window))
+        incumbent = polish(window, model, incumbent)
+        best = window.evaluate(incumbent).total
+        tol = self.optimality_tol * max(1.0, abs(best))
+        info: dict = {"paths": model.n_paths}
+        lp = None
+        if self._use_lp(model):
+            lp = lp_bound(model, 0.5 * (deadline - time.perf_counter()))
+        if lp is not None:
+            rounded = model.lift(round_and_repair(window, model, lp.y))
+            if window.evaluate(rounded).total > best:
+                incumbent, best = rounded, window.evaluate(rounded).total
+            info["lp_bound"] = lp.bound
+            if lp.bound - best <= tol:  # the LP alone proves the incumbent optimal
+                return window.decision(incumbent, "optimal", started=started,
+                                       bound=max(lp.bound, best), info=info)
+            keep = lp.path_bound >= best - tol
+            keep[model.flat(incumbent)] = True
+            if not keep.all():
+                model = restrict(window, model, keep)
+            info["paths_after_fixing"] = model.n_paths
+        flat = model.flat(incumbent).copy()
         # largest groups first: they need the time; a group gets its share of what is left
         groups = sorted(model.groups, key=lambda g: -int(model.offset[g + 1].sum()
                                                          - model.offset[g].sum()))
         sizes = [int((model.offset[g + 1] - model.offset[g]).sum()) for g in groups]
         bound, proven, timed_out = model.constant, True, False
+        model_value, rounding = model.constant, 0.0
         for gi, uavs in enumerate(groups):
-            budget = (deadline - time.perf_counter()) * sizes[gi] / sum(sizes[gi:])
-            res = self._solve_group(model, uavs, flat[uavs], max(budget, 1e-3))
+            left = deadline - _RESERVE * self.time_limit - time.perf_counter()
+            res = self._solve_group(model, uavs, flat[uavs], left * sizes[gi] / sum(sizes[gi:]))
             flat[uavs] = res.flat_paths
             bound += res.bound
+            model_value += res.model_value
+            rounding += res.rounding
             proven &= res.proven
             timed_out |= res.timed_out
         choice = model.choice(flat)
         value = window.evaluate(choice).total
+        if value < best:  # CP-SAT's integer optimum may trail the true one by rounding
+            choice, value = tuple(incumbent), best
+        if lp is not None:  # plans through fixed-out paths are worse than the incumbent
+            bound = min(lp.bound, max(bound, best))
         bound = max(bound, value)  # never below a plan actually found (float slack only)
         certified = proven and bound - value <= self.optimality_tol * max(1.0, abs(value))
         status = "optimal" if certified else ("time_limit" if timed_out else "feasible")
-        info = {"groups": len(groups), "contested_cells": len(model.cells),
-                "paths": model.n_paths}
+        info.update({"groups": len(groups), "contested_cells": len(model.cells),
+                     "model_objective": model_value, "rounding": rounding})
         return window.decision(choice, status, started=started, bound=bound, info=info)
+
+    def _use_lp(self, model: WindowModel) -> bool:
+        return self.lp_fixing is True or (self.lp_fixing is None
+                                          and model.n_paths > _LP_FIXING_PATHS)
 
     def _solve_group(self, model: WindowModel, uavs: np.ndarray, hint_paths: np.ndarray,
                      budget: float) -> GroupResult:
@@ -119,6 +163,9 @@ class MilpSolver:
         np.maximum.at(worst_pos, uav_of, np.maximum(gain_res, 0.0))
         slack = _FLOAT_SLACK * (np.abs(gain).max(initial=0.0) * len(uavs) + value.sum())
         rounding_pos = worst_pos.sum() + np.maximum(value_res, 0.0).sum() + slack
+        worst_neg = np.zeros(len(uavs))
+        np.maximum.at(worst_neg, uav_of, np.maximum(-gain_res, 0.0))
+        rounding_neg = worst_neg.sum() + np.maximum(-value_res, 0.0).sum() + slack
 
         cp = cp_model.CpModel()
         proto = cp.proto
@@ -163,7 +210,8 @@ class MilpSolver:
         prm.absolute_gap_limit = 0.5  # integer objective: a gap below 1 is a proof
         prm.log_search_progress = self.log
         prm.linearization_level = 2  # keep the cover rows (presolved into clauses) in the LP
-        status = solver.solve(cp)
+        # no time left after building (a very short limit): the hint stands, unproven
+        status = solver.solve(cp) if budget >= _MIN_BUDGET else cp_model.UNKNOWN
         found = status in (cp_model.OPTIMAL, cp_model.FEASIBLE)
         if found:
             y = np.asarray(list(solver.response_proto.solution))[:len(paths)] > 0
@@ -172,14 +220,21 @@ class MilpSolver:
         else:
             chosen = hint_paths
             best_int = None
-        bound_int = solver.best_objective_bound
-        if not math.isfinite(bound_int):  # no bound at all: every path and cover at its best
+        y_best = np.zeros(len(paths), dtype=np.int64)
+        y_best[local[chosen]] = 1
+        plan_int = gain_int @ y_best + value_int @ (cover @ y_best > 0)
+        # stopped before any solution, CP-SAT's bound is not reliable: take the trivial one,
+        # every UAV on its best path and every contested cell covered
+        bound_int = solver.best_objective_bound if found else math.inf
+        if not math.isfinite(bound_int):
             bound_int = np.maximum.reduceat(gain_int, firsts).sum() + value_int.sum()
         bound_int = math.floor(bound_int + 1e-6)
         proven = found and best_int is not None and bound_int <= best_int
-        timed_out = not proven and solver.wall_time >= 0.98 * budget
+        timed_out = status != cp_model.OPTIMAL  # CP-SAT stops early only on time or gap
         return GroupResult(flat_paths=np.sort(chosen), bound=bound_int / scale + rounding_pos,
-                           proven=proven, timed_out=timed_out)
+                           model_value=float(plan_int) / scale,
+                           rounding=rounding_pos + rounding_neg, proven=proven,
+                           timed_out=timed_out)
 
 
 def _any_plan(window: Window) -> tuple[int, ...]:

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 from planopt.search.window import Window
 
@@ -94,7 +95,8 @@ class WindowModel:
 
 def _rows(keys: np.ndarray, uav: np.ndarray, path: np.ndarray, n_paths: int) -> sp.csr_matrix:
     """At-most-one rows: one per key that paths of two or more distinct UAVs share."""
-    pair_keys = np.unique(np.stack([keys, uav], axis=1), axis=0)[:, 0]
+    n = int(uav.max(initial=0)) + 1
+    pair_keys = np.unique(keys * n + uav) // n  # each (key, UAV) once
     shared_keys, n_uavs = np.unique(pair_keys, return_counts=True)
     shared_keys = shared_keys[n_uavs >= 2]
     pos = np.minimum(np.searchsorted(shared_keys, keys), max(len(shared_keys) - 1, 0))
@@ -107,7 +109,7 @@ def _groups(n: int, links: list[np.ndarray]) -> tuple[np.ndarray, ...]:
     """Connected components of UAVs linked by ``links`` (each (L, 2) UAV pairs)."""
     pairs = np.concatenate([np.empty((0, 2), dtype=np.int64), *links])
     graph = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, label = sp.csgraph.connected_components(graph, directed=False)
+    _, label = connected_components(graph, directed=False)
     return tuple(np.flatnonzero(label == g) for g in range(label.max() + 1))
 
 
@@ -120,17 +122,32 @@ def _row_links(rows: sp.csr_matrix, path_uav: np.ndarray) -> np.ndarray:
     return np.stack([first[entry_row], path_uav[rows.indices]], axis=1)
 
 
-def build_model(window: Window, prune: bool = True) -> WindowModel:
-    """The window's model; with ``prune``, over the paths no other path of the same UAV
-    dominates (an optimal plan always exists among those, so the optimum is unchanged)."""
+def build_model(window: Window, prune_limit: int = 1000) -> WindowModel:
+    """The window's model over the paths no other path of the same UAV dominates (an
+    optimal plan always exists among those, so the optimum is unchanged). A UAV with more
+    than ``prune_limit`` paths keeps them all: the pairwise test costs K^2 (0: no pruning)."""
     every = [np.arange(k) for k in window.path_counts()]
     model = _assemble(window, every, every)
-    if not prune:
+    if prune_limit <= 0:
         return model
-    return _assemble(window, *undominated(model))
+    kept, representative = undominated(model, prune_limit)
+    if sum(map(len, kept)) == model.n_paths:
+        return model
+    return _assemble(window, kept, representative)
 
 
-def undominated(model: WindowModel) -> tuple[list[np.ndarray], list[np.ndarray]]:
+def restrict(window: Window, model: WindowModel, keep: np.ndarray) -> WindowModel:
+    """The model over the paths where ``keep`` (P,) is True (each UAV must keep one)."""
+    kept = [model.path_index[model.offset[i]:model.offset[i + 1]][
+        keep[model.offset[i]:model.offset[i + 1]]] for i in range(len(model.offset) - 1)]
+    representative = []
+    for i, rep in enumerate(model.representative):
+        # a dropped stand-in leaves its paths without one (-1): only kept plans are lifted
+        representative.append(np.where(np.isin(rep, kept[i]), rep, -1))
+    return _assemble(window, kept, representative)
+
+
+def undominated(model: WindowModel, limit: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Per UAV, the window path indices no other path dominates, and for every window path
     a kept path that dominates it (itself if kept).
 
@@ -142,9 +159,12 @@ def undominated(model: WindowModel) -> tuple[list[np.ndarray], list[np.ndarray]]
     keep, rep = [], []
     for i in range(len(model.offset) - 1):
         lo, hi = model.offset[i], model.offset[i + 1]
-        cov, row, gain = cover_t[lo:hi], rows_t[lo:hi], model.path_gain[lo:hi]
-        shared_cov = (cov @ cov.T).toarray()         # [k, l] = |cover(k) & cover(l)|
-        shared_row = (row @ row.T).toarray()
+        if hi - lo > limit:
+            keep.append(model.path_index[lo:hi])
+            rep.append(model.path_index[lo:hi])
+            continue
+        gain = model.path_gain[lo:hi]
+        shared_cov, shared_row = _gram(cover_t[lo:hi]), _gram(rows_t[lo:hi])
         n_cov, n_row = np.diag(shared_cov), np.diag(shared_row)
         # dom[k, l]: l dominates k
         covers_k = shared_cov == n_cov[:, None]
@@ -162,6 +182,13 @@ def undominated(model: WindowModel) -> tuple[list[np.ndarray], list[np.ndarray]]
         keep.append(model.path_index[lo:hi][kept])
         rep.append(model.path_index[lo:hi][best])
     return keep, rep
+
+
+def _gram(rows: sp.csr_matrix) -> np.ndarray:
+    """[k, l] = number of columns rows k and l share (dense BLAS on the used columns)."""
+    used = np.unique(rows.indices)
+    dense = rows[:, used].toarray().astype(np.float32)  # counts < 2^24: exact in float32
+    return dense @ dense.T
 
 
 def _assemble(window: Window, kept: list[np.ndarray],

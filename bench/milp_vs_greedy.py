@@ -1,0 +1,104 @@
+"""Whole episodes of the default scenario flown by milp and by greedy, over seeds: targets
+captured, false alarms, and greedy's mean per-decision gap to the optimum.
+
+    planopt bench milp_vs_greedy [--seeds 10] [--steps 200] [--time-limit 2] [--workers 1]
+
+Greedy's gap at a decision is measured on the window greedy itself faces (milp solves that
+window too, for its bound), so it is the price of greedy's own choices along its trajectory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from planopt.scenario import load_scenario
+from planopt.search.episode import run_episode
+from planopt.solvers import make_solver
+
+
+class _GreedyWithGap:
+    """Greedy's plans, each with milp's proven bound on the same window."""
+
+    name = "greedy"
+    kind = "heuristic"
+    model = "uav_search"
+
+    def __init__(self, time_limit: float, workers: int):
+        self.greedy = make_solver("greedy", model="uav_search")
+        self.milp = make_solver("milp", {"workers": workers}, model="uav_search",
+                                time_limit=time_limit)
+        self.gaps: list[float] = []
+        self.proven: list[bool] = []
+
+    def plan(self, window):
+        decision = self.greedy.plan(window)
+        exact = self.milp.plan(window)
+        self.gaps.append((exact.bound - decision.objective) / abs(exact.bound))
+        self.proven.append(exact.status == "optimal")
+        return decision
+
+
+def _ci(values) -> str:
+    values = np.asarray(values, dtype=float)
+    half = 1.96 * values.std(ddof=1) / np.sqrt(len(values)) if len(values) > 1 else 0.0
+    return f"{values.mean():.2f} ± {half:.2f}"
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="planopt bench milp_vs_greedy")
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--time-limit", type=float, default=2.0)
+    parser.add_argument("--workers", type=int, default=1)
+    args = parser.parse_args(argv)
+    rows = []
+    for seed in range(args.seeds):
+        overrides = {"seed": seed, "steps": args.steps, "solver.time_limit": args.time_limit}
+        started = time.perf_counter()
+        milp_run = run_episode(load_scenario(None, overrides={**overrides, "solver.name": "milp",
+                                                              "solver.options":
+                                                                  {"workers": args.workers}}))
+        milp_s = time.perf_counter() - started
+        greedy = _GreedyWithGap(args.time_limit, args.workers)
+        greedy_run = run_episode(load_scenario(None, overrides=overrides), solver=greedy)
+        milp_status = [d["status"] for d in milp_run.decisions]
+        rows.append({
+            "seed": seed,
+            "milp_captured": milp_run.metrics["targets_captured"],
+            "greedy_captured": greedy_run.metrics["targets_captured"],
+            "milp_false": milp_run.metrics["false_alarms"],
+            "greedy_false": greedy_run.metrics["false_alarms"],
+            "greedy_gap": float(np.mean(greedy.gaps)),
+            "greedy_gap_max": float(np.max(greedy.gaps)),
+            "proven": float(np.mean(greedy.proven)),
+            "milp_optimal": milp_status.count("optimal") / len(milp_status),
+            "milp_decision_median_s": milp_run.timing["decision_s"]["median"],
+            "milp_s": milp_s,
+        })
+        r = rows[-1]
+        print(f"seed {seed}: captured milp {r['milp_captured']} greedy {r['greedy_captured']};"
+              f" false alarms milp {r['milp_false']} greedy {r['greedy_false']};"
+              f" greedy gap mean {100 * r['greedy_gap']:.2f} % max"
+              f" {100 * r['greedy_gap_max']:.2f} %; milp optimal"
+              f" {100 * r['milp_optimal']:.0f} % of decisions, median"
+              f" {r['milp_decision_median_s']:.2f} s", flush=True)
+    print(f"\nover {len(rows)} seeds x {args.steps} steps (default scenario, H = 4, milp"
+          f" time limit {args.time_limit} s, {args.workers} worker(s)); mean ± 95% CI")
+    print(f"  targets captured   milp {_ci([r['milp_captured'] for r in rows])}"
+          f"   greedy {_ci([r['greedy_captured'] for r in rows])}")
+    print(f"  false alarms       milp {_ci([r['milp_false'] for r in rows])}"
+          f"   greedy {_ci([r['greedy_false'] for r in rows])}")
+    print(f"  greedy per-decision gap to milp's bound: mean"
+          f" {100 * np.mean([r['greedy_gap'] for r in rows]):.3f} %, worst"
+          f" {100 * max(r['greedy_gap_max'] for r in rows):.3f} %"
+          f" (bound proven optimal at {100 * np.mean([r['proven'] for r in rows]):.1f} %"
+          f" of decisions)")
+    print(f"  milp decisions proven optimal: "
+          f"{100 * np.mean([r['milp_optimal'] for r in rows]):.1f} %")
+
+
+if __name__ == "__main__":
+    main()

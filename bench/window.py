@@ -1,0 +1,95 @@
+"""Single decision windows drawn from states along greedy episodes of the default and large
+scenarios, solved by milp, lp, qp and greedy: objective as a share of the best bound, gap,
+time (medians over the windows).
+
+    planopt bench window [--suite default|large|both] [--windows 20] [--workers 1]
+
+Suites: ``default`` (8 UAVs, 50x50) at H = 5, milp time limit 1 s; ``large`` (16 UAVs,
+100x100) at H = 6, time limit 10 s. lp and qp get the same limits.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+from planopt.search import api
+
+SUITES = {"default": (None, 5, 1.0), "large": ("uav_search_large.yaml", 6, 10.0)}
+SOLVERS = ("milp", "lp", "qp", "greedy")
+
+
+def _scenario_path(name: str | None):
+    from planopt.scenario import SCENARIO_DIR
+
+    return None if name is None else SCENARIO_DIR / name
+
+
+def run_suite(suite: str, n_windows: int, workers: int) -> None:
+    file, horizon, limit = SUITES[suite]
+    scenario = api.load(_scenario_path(file))
+    every = max(1, scenario.steps // n_windows)
+    states = list(api.states_along(scenario, every=every, steps=every * n_windows))
+    rows = []
+    for state in states:
+        window = api.make_window(scenario, state, horizon=horizon, time_limit=limit)
+        out = {}
+        for name in SOLVERS:
+            options = {"workers": workers} if name == "milp" else None
+            out[name] = api.solve_window(window, name, options, time_limit=limit)
+        rows.append(out)
+        m = out["milp"]
+        print(f"  [{suite} step {state.step:3d}] milp {m.status} gap {100 * m.gap:.3f} %"
+              f" in {m.solve_s:.2f} s; lp {out['lp'].solve_s:.2f} s, qp"
+              f" {out['qp'].solve_s:.2f} s", flush=True)
+    best = np.array([min(r[s].bound for s in ("milp", "lp", "qp")) for r in rows])
+    print(f"\n{suite}: {len(rows)} windows every {every} steps of a greedy episode,"
+          f" {scenario.world.uavs} UAVs, grid {scenario.world.grid}, H = {horizon},"
+          f" time limit {limit} s, milp workers {workers}")
+    print(f"  {'solver':8s} {'share of best bound':>24s} {'gap':>18s} {'time s':>22s}")
+    print(f"  {'':8s} {'median':>11s} {'worst':>12s} {'median':>9s} {'max':>8s}"
+          f" {'median':>10s} {'max':>11s}")
+    for name in SOLVERS:
+        share = np.array([r[name].objective for r in rows]) / best
+        gaps = [r[name].gap for r in rows if r[name].gap is not None]
+        times = np.array([r[name].solve_s for r in rows])
+        gap_txt = (f"{100 * np.median(gaps):8.3f}% {100 * np.max(gaps):7.3f}%" if gaps
+                   else f"{'-':>9s} {'-':>8s}")
+        print(f"  {name:8s} {100 * np.median(share):10.3f}% {100 * share.min():11.3f}%"
+              f" {gap_txt} {np.median(times):10.3f} {times.max():11.3f}")
+    milp = [r["milp"] for r in rows]
+    optimal = [d.status == "optimal" for d in milp]
+    print(f"  milp: optimal in {sum(optimal)}/{len(rows)} windows; within the limit"
+          f" + 10 %: {sum(d.solve_s <= 1.1 * limit for d in milp)}/{len(rows)};"
+          f" slowest {max(d.solve_s for d in milp) / limit:.2f} x the limit")
+    proven = [r for r, ok in zip(rows, optimal, strict=True) if ok]
+    if proven:
+        share = np.array([r["greedy"].objective / r["milp"].objective for r in proven])
+        print(f"  greedy / optimum over the {len(proven)} proven windows: mean"
+              f" {100 * share.mean():.3f} %, worst {100 * share.min():.3f} %")
+    for name in ("lp", "qp"):
+        comp = np.median([r[name].info["compile_s"] for r in rows])
+        solve = np.median([r[name].info["solver_s"] or np.nan for r in rows])
+        print(f"  {name}: cvxpy compile {comp:.3f} s vs solver {solve:.3f} s (medians)")
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="planopt bench window")
+    parser.add_argument("--suite", choices=("default", "large", "both"), default="both")
+    parser.add_argument("--windows", type=int, default=20)
+    parser.add_argument("--workers", type=int, default=1, help="CP-SAT workers for milp")
+    args = parser.parse_args(argv)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"bench window: {os.cpu_count()} CPUs, load average {load:.1f} at start")
+    started = time.perf_counter()
+    for suite in (("default", "large") if args.suite == "both" else (args.suite,)):
+        run_suite(suite, args.windows, args.workers)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"\n{time.perf_counter() - started:.0f} s in all; load average {load:.1f} at the end")
+
+
+if __name__ == "__main__":
+    main()
