@@ -11,7 +11,9 @@ from planopt.search import api
 from planopt.search.api import SearchState
 from planopt.solvers import make_solver
 
-SOLVERS = ("milp", "lp", "qp", "greedy")
+# milp both ways: with its LP stage (which may prove optimality alone) and CP-SAT alone
+SOLVERS = {"milp": ("milp", None), "milp-cpsat": ("milp", {"lp_fixing": False}),
+           "lp": ("lp", None), "qp": ("qp", None), "greedy": ("greedy", None)}
 N_WINDOWS = 50
 
 
@@ -90,7 +92,8 @@ def solved():
     out = []
     for w in windows(N_WINDOWS):
         oracle = make_solver("enumerate").plan(w)
-        out.append((w, oracle, {s: make_solver(s, time_limit=10.0).plan(w) for s in SOLVERS}))
+        out.append((w, oracle, {key: make_solver(name, options, time_limit=10.0).plan(w)
+                                for key, (name, options) in SOLVERS.items()}))
     return out
 
 
@@ -108,17 +111,21 @@ def test_windows_bind(solved):
     assert sum(d["greedy"].objective < o.objective - 1e-9 for _, o, d in solved) >= 3
 
 
-def test_milp_is_optimal_and_equals_enumerate(solved):
+@pytest.mark.parametrize("key", ["milp", "milp-cpsat"])
+def test_milp_is_optimal_and_equals_enumerate(solved, key):
     for _, oracle, decisions in solved:
-        milp = decisions["milp"]
+        milp = decisions[key]
         assert milp.status == "optimal"
         assert milp.objective == pytest.approx(oracle.objective, rel=1e-9, abs=1e-12)
         assert milp.bound >= oracle.objective - 1e-9 * abs(oracle.objective)
+    proofs = [d["milp-cpsat"].info["proof"] for _, _, d in solved]
+    assert set(proofs) == {"cp-sat"}
 
 
-def test_milp_own_objective_is_the_evaluators(solved):
+@pytest.mark.parametrize("key", ["milp", "milp-cpsat"])
+def test_milp_own_objective_is_the_evaluators(solved, key):
     for w, _, decisions in solved:
-        milp = decisions["milp"]
+        milp = decisions[key]
         assert milp.objective == w.evaluate(w.choice_of(milp.plan)).total
         own = milp.info["model_objective"]
         assert abs(own - milp.objective) <= milp.info["rounding"] + 1e-9 * abs(milp.objective)

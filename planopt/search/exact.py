@@ -104,6 +104,9 @@ class MilpSolver:
                 incumbent, best = rounded, window.evaluate(rounded).total
             info["lp_bound"] = lp.bound
             if lp.bound - best <= tol:  # the LP alone proves the incumbent optimal
+                info.update({"groups": len(model.groups), "contested_cells": len(model.cells),
+                             "model_objective": model.value(incumbent),
+                             "rounding": _FLOAT_SLACK * abs(best), "proof": "lp"})
                 return window.decision(incumbent, "optimal", started=started,
                                        bound=max(lp.bound, best), info=info)
             keep = lp.path_bound >= best - tol
@@ -137,7 +140,7 @@ class MilpSolver:
         certified = proven and bound - value <= self.optimality_tol * max(1.0, abs(value))
         status = "optimal" if certified else ("time_limit" if timed_out else "feasible")
         info.update({"groups": len(groups), "contested_cells": len(model.cells),
-                     "model_objective": model_value, "rounding": rounding})
+                     "model_objective": model_value, "rounding": rounding, "proof": "cp-sat"})
         return window.decision(choice, status, started=started, bound=bound, info=info)
 
     def _use_lp(self, model: WindowModel) -> bool:
