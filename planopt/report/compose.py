@@ -59,7 +59,7 @@ def header(suite: Suite, run: SuiteRun, info: RunInfo) -> list[Block]:
              " (one thread each)")
     lines = [
         f"**Command:** `{info.command}`",
-        f"**Generated:** {info.started_utc} UTC, in {info.wall_s:.0f} s ({where});"
+        f"**Generated:** {info.started_utc} UTC; runs took {info.wall_s:.0f} s ({where});"
         f" {len(suite.runs)} runs: {run.ran} run now, {run.cached} from the cache"
         + (f", **{run.failed} failed**" if run.failed else ""),
         f"**Machine:** {_cpu()}, {os.cpu_count()} cores, {platform.system()}"

@@ -60,7 +60,7 @@ def _event_curve(steps_list: list[int], steps: int) -> np.ndarray:
 def capture_curves(label: str, by_solver: dict[str, list[Outcome]], palette: Palette,
                    out_dir: Path, name: str) -> Figure | None:
     plt = _plt()
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4.6))
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 5.2))
     drawn = False
     targets = None
     for solver, group in by_solver.items():
@@ -90,8 +90,11 @@ def capture_curves(label: str, by_solver: dict[str, list[Outcome]], palette: Pal
         axis.set_xlabel("step")
         axis.set_ylabel("count")
         axis.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
+    handles, labels = ax.get_legend_handles_labels()
+    rows = -(-len(labels) // 6)
+    fig.legend(handles, labels, loc="lower center", ncol=min(6, len(labels)), fontsize=8,
+               frameon=False)
+    fig.tight_layout(rect=(0, 0.045 * rows + 0.02, 1, 1))
     return Figure(_save(fig, out_dir, name),
                   f"{label}: capture curves and false alarms over time, mean over seeds with"
                   " 95 % confidence bands")
@@ -254,7 +257,10 @@ def assign_bars(label: str, by_solver: dict[str, list[Outcome]], palette: Palett
                            (ax2, 2, "assignment gap to the optimum, % (lower is better)")):
         means = [r[k][0] for r in rows]
         errs = [r[k][1] or 0.0 for r in rows]
-        axis.barh(y, means, xerr=errs, color=colours, alpha=0.85, capsize=3)
+        # Points with CI whiskers, not bars: returns are negative and close together, and
+        # a bar from 0 would hide the differences.
+        for yi, m, e, c in zip(y, means, errs, colours, strict=True):
+            axis.errorbar(m, yi, xerr=e, fmt="o", color=c, ms=7, capsize=4, lw=1.5)
         axis.set_yticks(y, [r[0] for r in rows])
         axis.invert_yaxis()
         axis.set_title(f"{label}: {title}", fontsize=10)
