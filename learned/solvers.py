@@ -53,7 +53,12 @@ class _LearnedSolver:
     model: ClassVar[str] = "robot_assignment"
     name: ClassVar[str]
 
-    def __init__(self, checkpoint: str | None = None, decode: str | None = None):
+    def __init__(self, checkpoint: str | None = None, decode: str | None = None,
+                 actor: str = "policy"):
+        """``checkpoint``: a policy.pt (default: the committed one); ``decode``: argmax
+        (paper) or hungarian (conflict-free), default the one it was trained with;
+        ``actor``: ``policy`` (the trained actors drive) or ``controller`` (ours: only the
+        learned assignment is used, planopt's go-to-goal controller drives)."""
         import torch
 
         from learned.attsched import Config, Dims, Learner
@@ -71,6 +76,14 @@ class _LearnedSolver:
         if decode is not None and decode not in ("argmax", "hungarian"):
             raise ValueError(f"decode must be argmax or hungarian, got {decode!r}")
         self.decode = decode or config.decode
+        if actor not in ("policy", "controller"):
+            raise ValueError(f"actor must be policy or controller, got {actor!r}")
+        if actor == "controller":
+            if self._learner.scheduler is None:
+                raise ValueError("actor: controller needs an assignment; plain MADDPG makes"
+                                 " none")
+            # The episode runner drives a solver without ``act`` by its controller.
+            self.act = None
         self.trained = data.get("trained", {})
         self._torch = torch
 

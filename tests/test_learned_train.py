@@ -63,8 +63,12 @@ def test_save_load_act_gives_the_same_actions(tmp_path, algorithm, solver_cls):
     if algorithm == "att-sched":
         _, _, order = learner.split(obs_t)
         assert np.array_equal(plans, torch.gather(order, 1, learner.schedule(obs_t)).numpy())
+        # actor: controller keeps the learned assignment, the runner's controller drives
+        assert solver_cls(checkpoint=str(tmp_path / "policy.pt"), actor="controller").act is None
     else:
         assert np.all(plans == -1)
+        with pytest.raises(ValueError, match="needs an assignment"):
+            solver_cls(checkpoint=str(tmp_path / "policy.pt"), actor="controller")
 
 
 @pytest.mark.parametrize("algorithm", ["att-sched", "maddpg"])

@@ -1,0 +1,174 @@
+"""Training figures for reports/training: curves over seeds (the paper's Fig. 5),
+throughput, time to convergence, and assignment quality against the exact optimum.
+
+    python -m learned.report curves RUNS_DIR --out reports/training
+    python -m learned.report quality --out reports/training [--episodes 500] CHECKPOINT...
+
+``curves`` reads RUNS_DIR/<variant>-seed<k>/log.csv (written by ``planopt train``);
+``quality`` runs each checkpoint through planopt's own episode runner on the packaged
+``jobshop`` scenario, next to ``hungarian`` with the go-to-goal controller on the same
+episodes (same scenario seed, so the same states).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+
+VARIANT_LABELS = {"att-sched": "Att-Sched (paper: eq. 8 loss, argmax)",
+                  "maddpg": "MADDPG (paper's baseline)",
+                  "att-sched-cost": "Att-Sched, cost-aware loss + Hungarian decoding (ours)"}
+
+
+def read_runs(runs: Path) -> dict[str, dict[int, list[dict[str, float]]]]:
+    """variant -> seed -> log rows (numbers; blanks as NaN)."""
+    out: dict[str, dict[int, list[dict[str, float]]]] = {}
+    for log in sorted(runs.glob("*-seed*/log.csv")):
+        match = re.fullmatch(r"(.+)-seed(\d+)", log.parent.name)
+        if not match:
+            continue
+        rows = [{k: float(v) if v != "" else float("nan") for k, v in row.items()}
+                for row in csv.DictReader(log.open())]
+        out.setdefault(match[1], {})[int(match[2])] = rows
+    return out
+
+
+def mean_band(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean over seeds (axis 0) and the half-width of its 95 % CI (Student t)."""
+    from scipy import stats
+
+    k = curves.shape[0]
+    mean = curves.mean(0)
+    if k < 2:
+        return mean, np.zeros_like(mean)
+    return mean, stats.t.ppf(0.975, k - 1) * curves.std(0, ddof=1) / np.sqrt(k)
+
+
+def curves(runs: Path, out: Path) -> dict:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data = read_runs(runs)
+    summary: dict = {}
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for variant, by_seed in sorted(data.items()):
+        length = min(len(r) for r in by_seed.values())
+        rows = [r[:length] for _, r in sorted(by_seed.items())]
+        episodes = np.array([row["episodes"] for row in rows[0]])
+        returns = np.array([[row["eval_return"] for row in r] for r in rows])
+        mean, half = mean_band(returns)
+        label = VARIANT_LABELS.get(variant, variant) + f" ({len(rows)} seeds)"
+        ax.plot(episodes, mean, label=label)
+        ax.fill_between(episodes, mean - half, mean + half, alpha=0.25)
+        # Converged: the first evaluation within 5 % of the final level (mean of the last
+        # two evaluations of the seed-mean curve) that the curve never leaves again by more.
+        final = mean[-2:].mean()
+        close = np.abs(mean - final) <= 0.05 * abs(final)
+        first = next(i for i in range(length) if close[i:].all())
+        steps = np.array([r[-1]["env_steps"] for r in rows])
+        train_s = np.array([r[-1]["train_s"] for r in rows])
+        cpu_s = np.array([r[-1]["cpu_s"] for r in rows])
+        summary[variant] = {
+            "seeds": sorted(by_seed), "episodes": int(episodes[-1]),
+            "final_eval_return": {"mean": float(mean[-1]), "ci95": float(half[-1])},
+            "converged_at_episodes": int(episodes[first]),
+            "wall_s_to_convergence_median": float(np.median([r[first]["wall_s"] for r in rows])),
+            "cpu_s_to_convergence_median": float(np.median([r[first]["cpu_s"] for r in rows])),
+            "wall_s_total_median": float(np.median([r[-1]["wall_s"] for r in rows])),
+            "cpu_s_total_median": float(np.median(cpu_s)),
+            "env_steps_per_s_wall_median": float(np.median(steps / train_s)),
+            "env_steps_per_s_cpu_median": float(np.median(steps / cpu_s)),
+            "updates": int(rows[0][-1]["updates"]),
+        }
+        last = {k: np.array([r[-1].get(k, np.nan) for r in rows]) for k in
+                ("optimal_rate_argmax", "optimal_rate_hungarian", "gap_argmax",
+                 "gap_hungarian", "conflict_rate_argmax", "eval_return_hungarian")}
+        if np.isfinite(last["optimal_rate_argmax"]).all():
+            summary[variant]["final_eval"] = {k: float(v.mean()) for k, v in last.items()}
+    ax.set_xlabel("training episodes")
+    ax.set_ylabel("evaluation return (200 fixed episodes)")
+    ax.set_title("Training curves, mean and 95% band over seeds (cf. paper Fig. 5)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    out.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out / "training_curves.png", dpi=130)
+    (out / "curves_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def quality(checkpoints: list[str], out: Path, episodes: int, seed: int,
+            reassign_every: int) -> list[dict]:
+    """Each checkpoint (and decoding) through ``planopt.assign.episode.run_episodes``."""
+    import torch
+
+    from planopt.assign.episode import run_episodes
+    from planopt.scenario import load_scenario
+
+    torch.set_num_threads(1)
+    base = Path(__file__).resolve().parent.parent / "planopt" / "scenarios" / "jobshop.yaml"
+
+    def run(name: str, options: dict) -> dict:
+        scenario = load_scenario(base, overrides={
+            "solver.name": name, "solver.options": options, "episodes": episodes,
+            "seed": seed, "solver.reassign_every": reassign_every})
+        m = run_episodes(scenario).metrics
+        return {k: m[k] for k in ("episode_return", "optimal_assignment_rate",
+                                  "assignment_gap", "assignment_cost", "collisions",
+                                  "penalties")}
+
+    rows = [{"solver": "hungarian + controller", **run("hungarian", {})}]
+    for path in checkpoints:
+        data = torch.load(path, weights_only=True)
+        algorithm = data["algorithm"]
+        variants = ([(how, actor) for actor in ("policy", "controller")
+                     for how in ("argmax", "hungarian")] if algorithm == "att-sched"
+                    else [(None, "policy")])
+        for how, actor in variants:
+            options = {"checkpoint": path, "actor": actor, **({"decode": how} if how else {})}
+            rows.append({"solver": algorithm, "checkpoint": path, "decode": how,
+                         "actor": actor,
+                         "scheduler_loss": data["config"]["scheduler_loss"]
+                         if algorithm == "att-sched" else None, **run(algorithm, options)})
+    best = rows[0]["episode_return"]
+    for row in rows:
+        row["return_vs_hungarian"] = row["episode_return"] / best - 1.0 if best else None
+    out.mkdir(parents=True, exist_ok=True)
+    name = f"quality_reassign{reassign_every}.json"
+    (out / name).write_text(json.dumps({"episodes": episodes, "scenario_seed": seed,
+                                        "reassign_every": reassign_every, "rows": rows},
+                                       indent=2) + "\n")
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m learned.report")
+    sub = parser.add_subparsers(dest="what", required=True)
+    c = sub.add_parser("curves")
+    c.add_argument("runs", type=Path)
+    c.add_argument("--out", type=Path, default=Path("reports/training"))
+    q = sub.add_parser("quality")
+    q.add_argument("checkpoints", nargs="+")
+    q.add_argument("--out", type=Path, default=Path("reports/training"))
+    q.add_argument("--episodes", type=int, default=500)
+    q.add_argument("--seed", type=int, default=7, help="scenario seed: the evaluation states")
+    q.add_argument("--reassign-every", type=int, default=0)
+    args = parser.parse_args(argv)
+    if args.what == "curves":
+        print(json.dumps(curves(args.runs, args.out), indent=2))
+    else:
+        for row in quality(args.checkpoints, args.out, args.episodes, args.seed,
+                           args.reassign_every):
+            print(json.dumps(row))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
