@@ -1,6 +1,7 @@
 """Single decision windows drawn from states along greedy episodes of the default and large
 scenarios, solved by milp, lp, qp and greedy: objective as a share of the best bound, gap,
-time (medians over the windows).
+time (medians over the windows). Wall time is what the time limits govern; CPU time (the
+process's, all threads) shows what a machine shared with other work would hide.
 
     planopt bench window [--suite default|large|both] [--windows 20] [--workers 1]
 
@@ -36,10 +37,13 @@ def run_suite(suite: str, n_windows: int, workers: int) -> None:
     rows = []
     for state in states:
         window = api.make_window(scenario, state, horizon=horizon, time_limit=limit)
-        out = {}
+        out, cpu = {}, {}
         for name in SOLVERS:
             options = {"workers": workers} if name == "milp" else None
+            started = time.process_time()
             out[name] = api.solve_window(window, name, options, time_limit=limit)
+            cpu[name] = time.process_time() - started
+        out["cpu"] = cpu
         rows.append(out)
         m = out["milp"]
         print(f"  [{suite} step {state.step:3d}] milp {m.status} gap {100 * m.gap:.3f} %"
@@ -49,9 +53,10 @@ def run_suite(suite: str, n_windows: int, workers: int) -> None:
     print(f"\n{suite}: {len(rows)} windows every {every} steps of a greedy episode,"
           f" {scenario.world.uavs} UAVs, grid {scenario.world.grid}, H = {horizon},"
           f" time limit {limit} s, milp workers {workers}")
-    print(f"  {'solver':8s} {'share of best bound':>24s} {'gap':>18s} {'time s':>22s}")
+    print(f"  {'solver':8s} {'share of best bound':>24s} {'gap':>18s} {'wall s':>22s}"
+          f" {'CPU s':>9s}")
     print(f"  {'':8s} {'median':>11s} {'worst':>12s} {'median':>9s} {'max':>8s}"
-          f" {'median':>10s} {'max':>11s}")
+          f" {'median':>10s} {'max':>11s} {'median':>9s}")
     for name in SOLVERS:
         share = np.array([r[name].objective for r in rows]) / best
         gaps = [r[name].gap for r in rows if r[name].gap is not None]
@@ -59,7 +64,8 @@ def run_suite(suite: str, n_windows: int, workers: int) -> None:
         gap_txt = (f"{100 * np.median(gaps):8.3f}% {100 * np.max(gaps):7.3f}%" if gaps
                    else f"{'-':>9s} {'-':>8s}")
         print(f"  {name:8s} {100 * np.median(share):10.3f}% {100 * share.min():11.3f}%"
-              f" {gap_txt} {np.median(times):10.3f} {times.max():11.3f}")
+              f" {gap_txt} {np.median(times):10.3f} {times.max():11.3f}"
+              f" {np.median([r['cpu'][name] for r in rows]):9.3f}")
     milp = [r["milp"] for r in rows]
     optimal = [d.status == "optimal" for d in milp]
     print(f"  milp: optimal in {sum(optimal)}/{len(rows)} windows; within the limit"

@@ -91,11 +91,18 @@ class MilpSolver:
             incumbent = model.lift(window.choice_of(greedy.plan(window).plan))
         else:
             incumbent = model.lift(_any_plan(window))
-        incumbent = polish(window, model, incumbent)
+        if deadline - time.perf_counter() > _MIN_BUDGET:
+            incumbent = polish(window, model, incumbent)
         best = window.evaluate(incumbent).total
         tol = self.optimality_tol * max(1.0, abs(best))
         info: dict = {"paths": model.n_paths}
         lp = None
+        if deadline - time.perf_counter() < _MIN_BUDGET:  # the set-up used all the time
+            info.update({"groups": len(model.groups), "contested_cells": len(model.cells),
+                         "model_objective": model.value(incumbent), "rounding": 0.0,
+                         "proof": None})
+            return window.decision(incumbent, "time_limit", started=started,
+                                   bound=max(model.trivial_bound(), best), info=info)
         if self._use_lp(model):
             lp = lp_bound(model, 0.5 * (deadline - time.perf_counter()))
         if lp is not None:
@@ -149,6 +156,8 @@ class MilpSolver:
 
     def _solve_group(self, model: WindowModel, uavs: np.ndarray, hint_paths: np.ndarray,
                      budget: float) -> GroupResult:
+        if budget < _MIN_BUDGET:  # no time to build a CP-SAT model: the hint, unproven
+            return _unsolved_group(model, uavs, hint_paths)
         paths = np.concatenate([np.arange(model.offset[i], model.offset[i + 1]) for i in uavs])
         cover = model.cover[:, paths]
         cells = np.flatnonzero(np.diff(cover.tocsr().indptr) > 0)
@@ -213,8 +222,7 @@ class MilpSolver:
         prm.absolute_gap_limit = 0.5  # integer objective: a gap below 1 is a proof
         prm.log_search_progress = self.log
         prm.linearization_level = 2  # keep the cover rows (presolved into clauses) in the LP
-        # no time left after building (a very short limit): the hint stands, unproven
-        status = solver.solve(cp) if budget >= _MIN_BUDGET else cp_model.UNKNOWN
+        status = solver.solve(cp)
         found = status in (cp_model.OPTIMAL, cp_model.FEASIBLE)
         if found:
             y = np.asarray(list(solver.response_proto.solution))[:len(paths)] > 0
@@ -238,6 +246,21 @@ class MilpSolver:
                            model_value=float(plan_int) / scale,
                            rounding=rounding_pos + rounding_neg, proven=proven,
                            timed_out=timed_out)
+
+
+def _unsolved_group(model: WindowModel, uavs: np.ndarray, hint_paths: np.ndarray
+                    ) -> GroupResult:
+    """The hint with the group's trivial bound (best path each, every cell covered)."""
+    paths = np.concatenate([np.arange(model.offset[i], model.offset[i + 1]) for i in uavs])
+    cells = np.flatnonzero(np.asarray(model.cover[:, paths].sum(axis=1)).ravel() > 0)
+    best = sum(model.path_gain[model.offset[i]:model.offset[i + 1]].max() for i in uavs)
+    y = np.zeros(model.n_paths)
+    y[hint_paths] = 1.0
+    covered = (model.cover @ y)[cells] > 0
+    value = model.path_gain[hint_paths].sum() + model.cell_value[cells][covered].sum()
+    return GroupResult(flat_paths=np.sort(hint_paths),
+                       bound=float(best + model.cell_value[cells].sum()),
+                       model_value=float(value), rounding=0.0, proven=False, timed_out=True)
 
 
 def _any_plan(window: Window) -> tuple[int, ...]:

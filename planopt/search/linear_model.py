@@ -85,6 +85,11 @@ class WindowModel:
             out.append(part)
         return out
 
+    def trivial_bound(self) -> float:
+        """Every UAV on its best path and every contested cell covered: a bound on J."""
+        best = np.maximum.reduceat(self.path_gain, self.offset[:-1]).sum()
+        return float(self.constant + best + self.cell_value.sum())
+
     def value(self, choice) -> float:
         """The model's value of a plan of model paths (equals the evaluator's J; a check)."""
         y = np.zeros(self.n_paths)

@@ -1,0 +1,77 @@
+"""The search Python API, the exact/relaxed solvers in `planopt solve`, time limits, and
+enumerate's refusal."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+from planopt.cli import main
+from planopt.errors import InputError
+from planopt.search import api
+from planopt.search.linear_model import build_model
+from planopt.solvers import make_solver
+
+SMALL = "planopt/scenarios/uav_search_small.yaml"
+
+
+def test_api_builds_and_solves_a_window():
+    scenario = api.load(SMALL)
+    states = list(api.states_along(scenario, every=5, steps=11))
+    assert [s.step for s in states] == [0, 5, 10]
+    window = api.make_window(scenario, states[-1], horizon=3)
+    assert window.step == 10 and window.horizon == 3
+    for name in ("milp", "lp", "qp", "enumerate", "greedy"):
+        d = api.solve_window(window, name, time_limit=5.0)
+        assert d.objective == window.evaluate(window.choice_of(d.plan)).total
+    assert api.solve_window(window, "milp").status == "optimal"
+
+
+def test_milp_is_deterministic():
+    window = api.make_window(SMALL, horizon=3)
+    plans = {json.dumps(api.solve_window(window, "milp").plan) for _ in range(3)}
+    assert len(plans) == 1
+
+
+@pytest.mark.parametrize("limit", [0.01, 1.0])
+def test_time_limit_holds_and_returns_a_plan(limit):
+    # 8 UAVs at H = 6: too big to prove in a second on a small machine. Building the model
+    # and the greedy hint cannot be cut short: on a loaded test machine their cost (measured
+    # here) is allowed on top.
+    window = api.make_window(None, horizon=6)
+    started = time.perf_counter()
+    build_model(window)
+    make_solver("greedy").plan(window)
+    setup = time.perf_counter() - started
+    d = make_solver("milp", time_limit=limit).plan(window)
+    assert d.solve_s <= 1.1 * limit + setup
+    assert d.status in ("optimal", "feasible", "time_limit")
+    assert d.bound >= d.objective and d.gap is not None
+    assert len(d.plan) == window.n_uavs
+
+
+def test_enumerate_refuses_big_windows():
+    window = api.make_window(None, horizon=4)
+    with pytest.raises(InputError, match="max_plans=2,000,000"):
+        make_solver("enumerate").plan(window)
+
+
+def test_enumerate_refusal_exits_2(capsys):
+    assert main(["solve", "--solver", "enumerate", "--steps", "1", "--quiet"]) == 2
+    assert "over the limit of max_plans" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("solver", ["milp", "lp", "qp"])
+def test_solve_whole_episode_and_first_window(tmp_path, solver):
+    out = tmp_path / f"{solver}.json"
+    assert main(["solve", SMALL, "--solver", solver, "--steps", "4", "--quiet",
+                 "--out", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert len(result["decisions"]) == 4
+    first = result["decisions"][0]
+    assert first["bound"] >= first["objective"]
+    assert main(["solve", SMALL, "--solver", solver, "--steps", "1", "--quiet",
+                 "--out", str(out), "--force"]) == 0
+    assert len(json.loads(out.read_text())["decisions"]) == 1
