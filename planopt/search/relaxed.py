@@ -24,6 +24,7 @@ the relaxation's value (``info['relaxation_value']``).
 from __future__ import annotations
 
 import time
+import warnings
 
 import cvxpy as cp
 import numpy as np
@@ -46,7 +47,8 @@ def _value(problem: cp.Problem, model: WindowModel) -> float | None:
 
 def _timings(problem: cp.Problem) -> dict:
     stats = problem.solver_stats
-    return {"compile_s": float(problem.compilation_time or 0.0),
+    return {"solver_status": problem.status,
+            "compile_s": float(problem.compilation_time or 0.0),
             "solver_s": float(stats.solve_time or 0.0) if stats else None,
             "solver_iterations": stats.num_iters if stats else None}
 
@@ -91,8 +93,10 @@ class LpSolver(_Relaxation):
         covers = z <= model.cover @ y
         problem = cp.Problem(cp.Maximize(model.path_gain @ y + model.cell_value @ z),
                              [one_path, conflicts, covers, y >= 0, y <= 1, z >= 0, z <= 1])
-        problem.solve(solver=cp.CLARABEL, verbose=self.verbose,
-                      time_limit=self.time_limit)
+        with warnings.catch_warnings():  # an inaccurate stop still gives a valid bound
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=cp.CLARABEL, verbose=self.verbose,
+                          time_limit=self.time_limit)
         lam, rho = _dual(conflicts), _dual(covers)
         bounds = []
         for sign in (1.0, -1.0):  # either dual sign convention; both give valid bounds
@@ -126,8 +130,10 @@ class QpSolver(_Relaxation):
         problem = cp.Problem(cp.Maximize(objective),
                              [cp.Constant(_uav_rows(model)) @ y == 1, conflicts, counts,
                               y >= 0, y <= 1])
-        problem.solve(solver=cp.OSQP, verbose=self.verbose, eps_abs=self.eps,
-                      eps_rel=self.eps, max_iter=20000, time_limit=self.time_limit)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=cp.OSQP, verbose=self.verbose, eps_abs=self.eps,
+                          eps_rel=self.eps, max_iter=20000, time_limit=self.time_limit)
         lam, nu = _dual(conflicts), _dual(counts)
         bounds = []
         for sign in (1.0, -1.0):
