@@ -120,3 +120,24 @@ def test_robot_collision_penalty_counts_pairs():
     env.reset()
     _, _, _, info = env.step(np.zeros((1, 3, 2)))
     assert info["collisions"][0] == 3  # all three pairs are within 0.3
+
+
+def test_batched_episodes_step_as_if_alone():
+    world = AssignWorldSpec(machines=MachineLayoutSpec(layout="random", count=5, needing=2))
+    batched = JobShopEnv(world, batch=4, seed=11)
+    batched.reset()
+    shop = batched.shop()
+    rng = np.random.default_rng(2)
+    actions = rng.uniform(-1, 1, (20, 4, 3, 2))
+    singles = []
+    for b in range(4):
+        env = JobShopEnv(world, batch=1)
+        env.reset(options={"robot_pos": shop.robot_pos[b], "machine_pos": shop.machine_pos[b],
+                           "needs": shop.needs[b], "priority": shop.priority[b]})
+        singles.append(env)
+    for t in range(20):
+        obs, reward, _, info = batched.step(actions[t])
+        for b, env in enumerate(singles):
+            o, r, _, i = env.step(actions[t, b][None])
+            np.testing.assert_array_equal(obs[b], o[0])
+            assert reward[b] == r[0] and info["collisions"][b] == i["collisions"][0]
