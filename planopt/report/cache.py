@@ -8,9 +8,13 @@ first, then ``KEY.json`` (the planopt.result/1 record); the JSON's presence mark
 
 from __future__ import annotations
 
+import contextlib
 import gzip
 import hashlib
 import json
+import signal
+import threading
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -71,11 +75,33 @@ class RunRecord:
     trace: dict[str, Any]
 
 
+@contextlib.contextmanager
+def _ctrl_c_held() -> Iterator[None]:
+    """Hold Ctrl-C until the block ends, then raise it: a run is stored whole or not at all."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught:
+        raise KeyboardInterrupt
+
+
 class RunCache:
     """The finished runs of one report folder."""
 
     def __init__(self, out_dir: str | Path):
         self.dir = Path(out_dir) / RUNS_DIR
+
+    def clean(self) -> None:
+        """Remove temporary files a killed writer left behind (never a finished run)."""
+        if self.dir.is_dir():
+            for tmp in self.dir.glob(".*.tmp"):
+                tmp.unlink(missing_ok=True)
 
     def _paths(self, key: str) -> tuple[Path, Path]:
         return self.dir / f"{key}.json", self.dir / f"{key}.trace.json.gz"
@@ -93,9 +119,10 @@ class RunCache:
         """Write one run; ``trace_json`` is already encoded (``encode_trace``)."""
         result_path, trace_path = self._paths(key)
         # mtime=0: the same trace gives the same bytes.
-        atomic_write_bytes(trace_path, gzip.compress(
-            json.dumps(trace_json, separators=(",", ":")).encode(), mtime=0))
-        atomic_write_bytes(result_path, dumps(result).encode())
+        trace = gzip.compress(json.dumps(trace_json, separators=(",", ":")).encode(), mtime=0)
+        with _ctrl_c_held():
+            atomic_write_bytes(trace_path, trace)
+            atomic_write_bytes(result_path, dumps(result).encode())
 
     def drop(self, key: str) -> None:
         for path in self._paths(key):

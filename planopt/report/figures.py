@@ -122,7 +122,7 @@ def _trajectory_panel(ax, record, solver: str) -> None:
         f = np.array(tr["false_alarms"])
         ax.plot(f[:, 1], f[:, 2], "o", mfc="none", mec="tab:red", ms=5)
     m = record.result["metrics"]
-    ax.set_title(f"{solver}: {m['targets_captured']}/{m['targets']} captured,"
+    ax.set_title(f"{solver}\n{m['targets_captured']}/{m['targets']} captured,"
                  f" {m['false_alarms']} false alarms", fontsize=9)
     ax.set_xlim(-0.5, lx - 0.5)
     ax.set_ylim(-0.5, ly - 0.5)
@@ -141,7 +141,7 @@ def trajectories(label: str, by_solver: dict[str, list[Outcome]], seed: int, out
     plt = _plt()
     cols = min(4, len(chosen))
     rows = -(-len(chosen) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.7 * rows + 0.5), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 4.0 * rows + 0.6), squeeze=False)
     for ax, (solver, outcome) in zip(axes.ravel(), chosen, strict=False):
         _trajectory_panel(ax, outcome.record, solver)
     for ax in axes.ravel()[len(chosen):]:

@@ -42,6 +42,7 @@ def run_suite(suite: Suite, out_dir: str | Path, *, backend: str = "local", jobs
     stored (a rerun tries them again).
     """
     cache = RunCache(out_dir)
+    cache.clean()
     keys = [run_key(spec.scenario) for spec in suite.runs]
     todo: dict[str, dict[str, Any]] = {}
     for spec, key in zip(suite.runs, keys, strict=True):

@@ -1,0 +1,27 @@
+# The committed comparison (reports/paper/): both papers' problems, every registered solver.
+#   planopt report scenarios/suites/paper.yaml --out reports/paper
+# Sized to regenerate in under 15 minutes on 2 cores: 5 seeds, 100 steps on the 50x50 map
+# (the exact and relaxed solvers take ~0.3 s a window there; the heuristics ~10 ms).
+name: paper
+title: "planopt: exact, relaxed, heuristic and learned planners on the IM-CSPH and Att-Sched problems"
+description: >-
+  UAV collaborative search (IM-CSPH) on the README's 50x50 gray area and on a small map
+  where the exhaustive oracle `enumerate` can run, and robot-task assignment in the
+  Att-Sched job shop (3 robots, 6 machines, 3 needing) and a larger shop (10 robots, 15
+  tasks, reassigned every 10 steps). Every solver is scored by the same evaluator.
+seeds: 5
+solvers:
+  uav_search: all
+  robot_assignment: all
+scenarios:
+  - scenario: ../uav_search.yaml
+    label: search-50x50
+    overrides: {steps: 100}
+    exclude: [enumerate]          # refuses joint windows of 8 UAVs (3^32 plans)
+  - scenario: ../uav_search_small.yaml
+    label: search-small
+    overrides: {steps: 40}
+  - scenario: ../jobshop.yaml
+    label: jobshop
+  - scenario: ../jobshop_large.yaml
+    label: jobshop-large
