@@ -4,6 +4,7 @@ time (medians over the windows). Wall time is what the time limits govern; CPU t
 process's, all threads) shows what a machine shared with other work would hide.
 
     planopt bench window [--suite default|large|both] [--windows 20] [--workers 1]
+                         [--time-limit S]
 
 Suites: ``default`` (8 UAVs, 50x50) at H = 5, milp time limit 1 s; ``large`` (16 UAVs,
 100x100) at H = 6, time limit 10 s. lp and qp get the same limits.
@@ -29,8 +30,9 @@ def _scenario_path(name: str | None):
     return None if name is None else SCENARIO_DIR / name
 
 
-def run_suite(suite: str, n_windows: int, workers: int) -> None:
-    file, horizon, limit = SUITES[suite]
+def run_suite(suite: str, n_windows: int, workers: int, limit: float | None = None) -> None:
+    file, horizon, suite_limit = SUITES[suite]
+    limit = limit or suite_limit
     scenario = api.load(_scenario_path(file))
     every = max(1, scenario.steps // n_windows)
     states = list(api.states_along(scenario, every=every, steps=every * n_windows))
@@ -87,12 +89,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--suite", choices=("default", "large", "both"), default="both")
     parser.add_argument("--windows", type=int, default=20)
     parser.add_argument("--workers", type=int, default=1, help="CP-SAT workers for milp")
+    parser.add_argument("--time-limit", type=float, help="override the suites' limits (s)")
     args = parser.parse_args(argv)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"bench window: {os.cpu_count()} CPUs, load average {load:.1f} at start")
     started = time.perf_counter()
     for suite in (("default", "large") if args.suite == "both" else (args.suite,)):
-        run_suite(suite, args.windows, args.workers)
+        run_suite(suite, args.windows, args.workers, args.time_limit)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"\n{time.perf_counter() - started:.0f} s in all; load average {load:.1f} at the end")
 

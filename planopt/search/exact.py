@@ -104,7 +104,7 @@ class MilpSolver:
             return window.decision(incumbent, "time_limit", started=started,
                                    bound=max(model.trivial_bound(), best), info=info)
         if self._use_lp(model):
-            lp = lp_bound(model, 0.5 * (deadline - time.perf_counter()))
+            lp = lp_bound(model, 0.8 * (deadline - time.perf_counter()))  # the most useful step
         if lp is not None:
             rounded = model.lift(round_and_repair(window, model, lp.y))
             if window.evaluate(rounded).total > best:
