@@ -7,7 +7,7 @@ import time
 import numpy as np
 
 from planopt.search.grid import footprint_offsets
-from planopt.search.sequential import precise_first, sequential_plan
+from planopt.search.sequential import marginal_union_value, precise_first, sequential_plan
 
 
 def first_step_coverage(window, i: int) -> np.ndarray:
@@ -30,10 +30,8 @@ class OneStepGreedySolver:
         coverage = [first_step_coverage(window, i) for i in range(window.n_uavs)]
 
         def score(i, union):
-            cov = coverage[i]
-            new = (cov >= 0) & ~union[np.maximum(cov, 0)]
-            values = window.type_values[window.uav_type[i]]
-            return np.where(new, values[np.maximum(cov, 0)], 0.0).sum(axis=1)
+            return marginal_union_value(window, i, union, window.type_values[window.uav_type[i]],
+                                        coverage[i])
 
         choice = sequential_plan(window, precise_first(window), score, coverage)
         return window.decision(choice, "heuristic", started=started)

@@ -43,6 +43,31 @@ def decision_timing(decisions: list[dict[str, Any]], total_s: float) -> dict[str
             "decision_s": {"median": float(np.median(times)), "max": float(np.max(times))}}
 
 
+def timing_rows(result: RunResult) -> list[tuple[str, str]]:
+    """The summary-table rows every model shows: decisions with their statuses, times."""
+    statuses: dict[str, int] = {}
+    for d in result.decisions:
+        statuses[d["status"]] = statuses.get(d["status"], 0) + 1
+    listed = ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))
+    return [("decisions", f"{len(result.decisions)} ({listed})"),
+            ("decision time median / max",
+             f"{1e3 * result.timing['decision_s']['median']:.2f} /"
+             f" {1e3 * result.timing['decision_s']['max']:.2f} ms"),
+            ("wall time", f"{result.timing['total_s']:.2f} s")]
+
+
+def save_figure(fig, path: str | Path, dpi: int = 110) -> None:
+    """Render a matplotlib figure to PNG and write it atomically; closes the figure."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi)
+    plt.close(fig)
+    atomic_write_bytes(path, buffer.getvalue())
+
+
 def _json_default(value: Any) -> Any:
     if isinstance(value, np.integer):
         return int(value)

@@ -19,7 +19,7 @@ from planopt.assign.env import MACHINE_RADIUS, ROBOT_RADIUS, JobShopEnv
 from planopt.assign.exact import hungarian_assignment
 from planopt.assign.problem import problem_from_env
 from planopt.progress import NULL_TRACKER, Tracker, track
-from planopt.results import RunResult, decision_timing
+from planopt.results import RunResult, decision_timing, timing_rows
 from planopt.scenario import RobotAssignmentScenario, scenario_dict
 from planopt.solvers import Solver, make_solver, solver_info
 
@@ -165,13 +165,7 @@ def summary_rows(result: RunResult) -> list[tuple[str, str]]:
         if half is not None:
             text += " ± " + fmt.format(half)
         rows.append((label + (" (mean ± 95% CI)" if half is not None else ""), text))
-    statuses = ", ".join(f"{k} {v}" for k, v in m["statuses"].items())
-    rows += [("decisions", f"{len(result.decisions)} ({statuses})"),
-             ("decision time median / max",
-              f"{1e3 * result.timing['decision_s']['median']:.2f} /"
-              f" {1e3 * result.timing['decision_s']['max']:.2f} ms"),
-             ("wall time", f"{result.timing['total_s']:.2f} s")]
-    return rows
+    return rows + timing_rows(result)
 
 
 def plot_result(result: RunResult, path) -> None:

@@ -3,12 +3,10 @@ machines shaded by priority, and the team reward per step over all episodes."""
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 
 from planopt.assign.env import MACHINE_RADIUS, ROBOT_RADIUS
-from planopt.results import RunResult, atomic_write_bytes
+from planopt.results import RunResult, save_figure
 
 ROBOT_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown",
                  "tab:pink", "tab:olive", "tab:cyan", "tab:red", "tab:gray")
@@ -81,7 +79,4 @@ def plot_episode(result: RunResult, path, episode: int = 0) -> None:
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=8)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
+    save_figure(fig, path)

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from planopt.progress import NULL_TRACKER, Tracker, track
-from planopt.results import RunResult, decision_timing
+from planopt.results import RunResult, decision_timing, timing_rows
 from planopt.scenario import UavSearchScenario, scenario_dict
 from planopt.search.conflicts import plan_conflicts
 from planopt.search.params import SearchParams
@@ -96,13 +96,7 @@ def summary_rows(result: RunResult) -> list[tuple[str, str]]:
             ("mean window objective J", f"{m['mean_objective']:.3f}")]
     if m["mean_gap"] is not None:
         rows.append(("mean optimality gap", f"{100 * m['mean_gap']:.3f} %"))
-    statuses = sorted({d["status"] for d in result.decisions})
-    rows += [("decisions", f"{len(result.decisions)} ({', '.join(statuses)})"),
-             ("decision time median / max",
-              f"{1e3 * result.timing['decision_s']['median']:.2f} /"
-              f" {1e3 * result.timing['decision_s']['max']:.2f} ms"),
-             ("wall time", f"{result.timing['total_s']:.2f} s")]
-    return rows
+    return rows + timing_rows(result)
 
 
 def plot_result(result: RunResult, path) -> None:

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 
-from planopt.results import RunResult, atomic_write_bytes
+from planopt.results import RunResult, save_figure
 
 TYPE_COLOURS = ("tab:orange", "tab:cyan", "tab:pink", "tab:olive", "tab:purple")
 
@@ -71,7 +69,4 @@ def plot_episode(result: RunResult, path) -> None:
     ax2.legend(loc="upper left")
     ax2.grid(alpha=0.3)
     fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write_bytes(path, buffer.getvalue())
+    save_figure(fig, path)

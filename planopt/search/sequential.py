@@ -55,9 +55,11 @@ def sequential_plan(window, order: Sequence[int], score: ScoreFn,
     raise RuntimeError(f"step {window.step}: no conflict-free joint plan found")
 
 
-def marginal_union_value(window, i: int, union: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """(K_i,) value of the cells each path of UAV i adds to ``union`` (values flat, N)."""
-    cov = window.covered[i]
+def marginal_union_value(window, i: int, union: np.ndarray, values: np.ndarray,
+                         coverage: np.ndarray | None = None) -> np.ndarray:
+    """(K_i,) value of the cells each path of UAV i adds to ``union`` (values flat, N);
+    ``coverage`` (K_i, C) replaces the paths' whole-window coverage."""
+    cov = window.covered[i] if coverage is None else coverage
     new = (cov >= 0) & ~union[np.maximum(cov, 0)]
     return np.where(new, values[np.maximum(cov, 0)], 0.0).sum(axis=1)
 
