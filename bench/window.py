@@ -4,7 +4,7 @@ time (medians over the windows). Wall time is what the time limits govern; CPU t
 process's, all threads) shows what a machine shared with other work would hide.
 
     planopt bench window [--suite default|large|both] [--windows 20] [--workers 1]
-                         [--time-limit S]
+                         [--time-limit S] [--solvers milp,lp,qp,greedy] [--relative-gap G]
 
 Suites: ``default`` (8 UAVs, 50x50) at H = 5, milp time limit 1 s; ``large`` (16 UAVs,
 100x100) at H = 6, time limit 10 s. lp and qp get the same limits.
@@ -30,7 +30,8 @@ def _scenario_path(name: str | None):
     return None if name is None else SCENARIO_DIR / name
 
 
-def run_suite(suite: str, n_windows: int, workers: int, limit: float | None = None) -> None:
+def run_suite(suite: str, n_windows: int, workers: int, limit: float | None = None,
+              solvers: tuple[str, ...] = SOLVERS, relative_gap: float = 0.0) -> None:
     file, horizon, suite_limit = SUITES[suite]
     limit = limit or suite_limit
     scenario = api.load(_scenario_path(file))
@@ -40,26 +41,28 @@ def run_suite(suite: str, n_windows: int, workers: int, limit: float | None = No
     for state in states:
         window = api.make_window(scenario, state, horizon=horizon, time_limit=limit)
         out, cpu = {}, {}
-        for name in SOLVERS:
-            options = {"workers": workers} if name == "milp" else None
+        for name in solvers:
+            options = ({"workers": workers, "relative_gap": relative_gap} if name == "milp"
+                       else None)
             started = time.process_time()
             out[name] = api.solve_window(window, name, options, time_limit=limit)
             cpu[name] = time.process_time() - started
         out["cpu"] = cpu
         rows.append(out)
         m = out["milp"]
+        others = "; ".join(f"{s} {out[s].solve_s:.2f} s" for s in solvers if s != "milp")
         print(f"  [{suite} step {state.step:3d}] milp {m.status} gap {100 * m.gap:.3f} %"
-              f" in {m.solve_s:.2f} s; lp {out['lp'].solve_s:.2f} s, qp"
-              f" {out['qp'].solve_s:.2f} s", flush=True)
-    best = np.array([min(r[s].bound for s in ("milp", "lp", "qp")) for r in rows])
+              f" in {m.solve_s:.2f} s (CPU {cpu['milp']:.2f} s); {others}", flush=True)
+    bounded = [s for s in ("milp", "lp", "qp") if s in solvers]
+    best = np.array([min(r[s].bound for s in bounded) for r in rows])
     print(f"\n{suite}: {len(rows)} windows every {every} steps of a greedy episode,"
           f" {scenario.world.uavs} UAVs, grid {scenario.world.grid}, H = {horizon},"
-          f" time limit {limit} s, milp workers {workers}")
+          f" time limit {limit} s, milp workers {workers}, relative_gap {relative_gap}")
     print(f"  {'solver':8s} {'share of best bound':>24s} {'gap':>18s} {'wall s':>22s}"
           f" {'CPU s':>9s}")
     print(f"  {'':8s} {'median':>11s} {'worst':>12s} {'median':>9s} {'max':>8s}"
           f" {'median':>10s} {'max':>11s} {'median':>9s}")
-    for name in SOLVERS:
+    for name in solvers:
         share = np.array([r[name].objective for r in rows]) / best
         gaps = [r[name].gap for r in rows if r[name].gap is not None]
         times = np.array([r[name].solve_s for r in rows])
@@ -72,13 +75,14 @@ def run_suite(suite: str, n_windows: int, workers: int, limit: float | None = No
     optimal = [d.status == "optimal" for d in milp]
     print(f"  milp: optimal in {sum(optimal)}/{len(rows)} windows; within the limit"
           f" + 10 %: {sum(d.solve_s <= 1.1 * limit for d in milp)}/{len(rows)};"
-          f" slowest {max(d.solve_s for d in milp) / limit:.2f} x the limit")
+          f" slowest {max(d.solve_s for d in milp) / limit:.2f} x the limit;"
+          f" gap <= 1 % in {sum(d.gap <= 0.01 for d in milp)}/{len(rows)}")
     proven = [r for r, ok in zip(rows, optimal, strict=True) if ok]
     if proven:
         share = np.array([r["greedy"].objective / r["milp"].objective for r in proven])
         print(f"  greedy / optimum over the {len(proven)} proven windows: mean"
               f" {100 * share.mean():.3f} %, worst {100 * share.min():.3f} %")
-    for name in ("lp", "qp"):
+    for name in (s for s in ("lp", "qp") if s in solvers):
         comp = np.median([r[name].info["compile_s"] for r in rows])
         solve = np.median([r[name].info["solver_s"] or np.nan for r in rows])
         print(f"  {name}: cvxpy compile {comp:.3f} s vs solver {solve:.3f} s (medians)")
@@ -90,12 +94,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--windows", type=int, default=20)
     parser.add_argument("--workers", type=int, default=1, help="CP-SAT workers for milp")
     parser.add_argument("--time-limit", type=float, help="override the suites' limits (s)")
+    parser.add_argument("--solvers", default=",".join(SOLVERS),
+                        help="comma-separated, from milp,lp,qp,greedy (milp is required)")
+    parser.add_argument("--relative-gap", type=float, default=0.0,
+                        help="milp stops at this gap (0: prove optimality)")
     args = parser.parse_args(argv)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"bench window: {os.cpu_count()} CPUs, load average {load:.1f} at start")
     started = time.perf_counter()
     for suite in (("default", "large") if args.suite == "both" else (args.suite,)):
-        run_suite(suite, args.windows, args.workers, args.time_limit)
+        run_suite(suite, args.windows, args.workers, args.time_limit,
+                  tuple(args.solvers.split(",")), args.relative_gap)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"\n{time.perf_counter() - started:.0f} s in all; load average {load:.1f} at the end")
 
