@@ -61,7 +61,7 @@ class TrainingEntry(_Spec):
     """Training logs (CSV) of one algorithm, one file per seed, drawn as mean and 95 % band."""
 
     label: str
-    logs: str | list[str] = Field(description="glob(s) relative to the suite file")
+    logs: str | list[str] = Field(description="glob(s) relative to the suite file (** ok)")
     x: str = "episodes"
     y: str | None = Field(None, description="column to draw (default: the first of"
                                             " eval_return, return, episode_return)")
@@ -284,7 +284,7 @@ def _expand(spec: SuiteSpec, base: Path, source: str) -> Suite:
 def _training(entry: TrainingEntry, base: Path, field: str) -> TrainingLogs:
     # Missing logs are not an error: curves are drawn "where logs exist".
     patterns = [entry.logs] if isinstance(entry.logs, str) else entry.logs
-    files = sorted({f for p in patterns for f in glob.glob(str(base / p))})
+    files = sorted({f for p in patterns for f in glob.glob(str(base / p), recursive=True)})
     return TrainingLogs(label=entry.label, files=tuple(files), x=entry.x, y=entry.y)
 
 
