@@ -1,8 +1,12 @@
 """`milp`: the joint window solved exactly with CP-SAT (DESIGN 3.5).
 
 The model is ``linear_model.WindowModel``: path binaries y (exactly one per UAV), vertex
-and swap conflicts as at-most-one rows, cover binaries z only on contested cells. Each
-independent group of UAVs is its own CP-SAT model, warm-started from the greedy plan.
+and swap conflicts as at-most-one rows, cover binaries z only on contested cells, dominated
+paths left out. Steps, each exact: the greedy plan (through the registry), polished by
+best responses, is the incumbent; the LP (``fixing``) bounds J and every path, its rounded
+plan may beat the incumbent, paths that cannot beat it are dropped, and when the LP bound
+meets the incumbent it is the proof; otherwise each independent group of UAVs is its own
+CP-SAT model, warm-started from the incumbent, sharing what is left of the time limit.
 
 CP-SAT needs integer coefficients, so each group's float terms are scaled by a power of two
 S and rounded. Rounding is accounted for, never hidden: with residual r = a - round(S a)/S
@@ -110,12 +114,14 @@ class MilpSolver:
             if window.evaluate(rounded).total > best:
                 incumbent, best = rounded, window.evaluate(rounded).total
             info["lp_bound"] = lp.bound
-            if lp.bound - best <= tol:  # the LP alone proves the incumbent optimal
+            close = lp.bound - best <= max(tol, self.relative_gap * abs(lp.bound))
+            if close:  # the LP alone proves the incumbent optimal, or within relative_gap
                 info.update({"groups": len(model.groups), "contested_cells": len(model.cells),
                              "model_objective": model.value(incumbent),
                              "rounding": _FLOAT_SLACK * abs(best), "proof": "lp"})
-                return window.decision(incumbent, "optimal", started=started,
-                                       bound=max(lp.bound, best), info=info)
+                return window.decision(incumbent,
+                                       "optimal" if lp.bound - best <= tol else "feasible",
+                                       started=started, bound=max(lp.bound, best), info=info)
             keep = lp.path_bound >= best - tol
             keep[model.flat(incumbent)] = True
             if not keep.all():
