@@ -103,6 +103,10 @@ class Config:
     robot, C_ij = p_j d_ij (DESIGN 4.2), so -log δ fits the costs up to a per-robot
     constant and Hungarian decoding of δ approaches the exact optimum. ``optimal`` (ours):
     cross-entropy of δ_i against the robot's task in the exact min-cost assignment."""
+    scheduler_steps: int = 1
+    """ours: scheduler gradient steps per update (each on its own replay batch; the first
+    shares the critic's). The scheduler is small, so more steps are cheap; the cost-aware
+    losses need them to fit the costs closely."""
     cost_temperature: float = 0.05
     """ours: temperature of the ``cost`` loss's target softmax(-C / T), cost units."""
     decode: Literal["argmax", "hungarian"] = "argmax"
@@ -134,7 +138,7 @@ class Config:
         if self.decode not in ("argmax", "hungarian"):
             problems.append(f"decode must be argmax or hungarian, got {self.decode!r}")
         for name in ("episodes", "batch_size", "buffer_size", "encoder_units", "query_units",
-                     "update_every", "n_envs", "eval_every", "eval_episodes",
+                     "update_every", "n_envs", "eval_every", "eval_episodes", "scheduler_steps",
                      "checkpoint_every", "threads"):
             if getattr(self, name) < 1:
                 problems.append(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -370,10 +374,11 @@ class ReplayBuffer:
         self.cursor = int((self.cursor + count) % self.capacity)
         self.size = min(self.size + count, self.capacity)
 
-    def sample(self, batch_size: int, generator: torch.Generator) -> dict[str, torch.Tensor]:
-        """``batch_size`` transitions drawn uniformly with replacement."""
+    def sample(self, batch_size: int, generator: torch.Generator,
+               keys: tuple[str, ...] | None = None) -> dict[str, torch.Tensor]:
+        """``batch_size`` transitions drawn uniformly with replacement (only ``keys``)."""
         idx = torch.randint(0, self.size, (batch_size,), generator=generator)
-        return {k: v[idx] for k, v in self.data.items()}
+        return {k: self.data[k][idx] for k in keys or self.data}
 
     def state_dict(self) -> dict[str, Any]:
         return {"size": self.size, "cursor": self.cursor,
@@ -559,8 +564,12 @@ class Learner:
         self.actor_opt.step()
 
         if use_sched:
-            robots, tasks, _ = self.split(b["obs"])
-            stats.scheduler_loss += self.scheduler_step(robots, tasks)
+            for step in range(cfg.scheduler_steps):
+                obs = b["obs"] if step == 0 else self.buffer.sample(
+                    cfg.batch_size, self.gen, ("obs",))["obs"]
+                robots, tasks, _ = self.split(obs)
+                loss = self.scheduler_step(robots, tasks)
+            stats.scheduler_loss += loss
         with torch.no_grad():
             for net, target_net in ((self.actor, self.target_actor),
                                     (self.critic, self.target_critic)):
