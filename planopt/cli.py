@@ -200,7 +200,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    # Verbs that hand their argv on (report, train, bench) take options before any
+    # positional too: argparse leaves a leading "--help" or "--jobs 2" out of REMAINDER.
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        if not hasattr(args, "rest"):
+            parser.error(f"unrecognized arguments: {' '.join(extra)}")
+        args.rest = extra + list(args.rest)
     try:
         return args.func(args)
     except InputError as exc:

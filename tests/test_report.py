@@ -156,3 +156,10 @@ def test_packaged_suites_validate():
     assert suites
     for path in suites:
         assert load_suite(path).runs, path
+
+
+def test_report_help_and_options_before_the_suite(capsys):
+    with pytest.raises(SystemExit) as done:
+        main(["report", "--help"])
+    assert done.value.code == 0
+    assert "--backend {local,ray}" in capsys.readouterr().out
