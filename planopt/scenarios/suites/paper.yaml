@@ -25,3 +25,11 @@ scenarios:
     label: jobshop
   - scenario: ../jobshop_large.yaml
     label: jobshop-large
+    exclude: [att-sched, maddpg]  # their checkpoints are trained for 3 robots and 3 tasks
+training:                         # the logs `planopt train` writes, one folder per seed
+  - label: "Att-Sched (paper's loss, argmax decoding)"
+    logs: "../../../runs/att-sched-seed*/log.csv"
+  - label: "Att-Sched, cost-aware loss (ours)"
+    logs: "../../../runs/att-sched-cost-seed*/log.csv"
+  - label: "MADDPG (the paper's baseline)"
+    logs: "../../../runs/maddpg-seed*/log.csv"
