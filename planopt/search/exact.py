@@ -95,7 +95,7 @@ class MilpSolver:
             incumbent = model.lift(window.choice_of(greedy.plan(window).plan))
         else:
             incumbent = model.lift(_any_plan(window))
-        if deadline - time.perf_counter() > _MIN_BUDGET:
+        if time.perf_counter() - started < 0.5 * self.time_limit:  # else no time to spare
             incumbent = polish(window, model, incumbent)
         best = window.evaluate(incumbent).total
         tol = self.optimality_tol * max(1.0, abs(best))
