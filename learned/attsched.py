@@ -436,7 +436,9 @@ class UpdateStats:
 class Learner:
     """Networks, optimisers, buffer and random generator of one run (or a loaded policy)."""
 
-    def __init__(self, config: Config, dims: Dims, with_buffer: bool = True):
+    def __init__(self, config: Config, dims: Dims, training: bool = True):
+        """``training=False`` builds only what acting needs (no optimisers, no buffer:
+        creating Adam imports much of torch, seconds on a busy machine)."""
         self.config = config
         self.dims = dims
         torch.manual_seed(config.seed)  # network initialisation only; later draws use gen
@@ -453,13 +455,15 @@ class Learner:
             p.requires_grad_(False)
         self.scheduler = (AttentionScheduler(config.encoder_units, config.query_units)
                           if config.uses_scheduler else None)
+        self.buffer = ReplayBuffer(config.buffer_size, n, d) if training else None
+        self.gen = torch.Generator().manual_seed(config.seed + 1)
+        self.update_credit = 0.0  # fractional updates carried between env steps
+        if not training:
+            return
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.lr)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.lr)
         self.scheduler_opt = (torch.optim.Adam(self.scheduler.parameters(), lr=config.lr)
                               if self.scheduler is not None else None)
-        self.buffer = ReplayBuffer(config.buffer_size, n, d) if with_buffer else None
-        self.gen = torch.Generator().manual_seed(config.seed + 1)
-        self.update_credit = 0.0  # fractional updates carried between env steps
 
     # ------------------------------------------------------------------ acting
 

@@ -68,7 +68,7 @@ class _LearnedSolver:
         try:
             config = Config.from_dict(data["config"])
             self.dims = Dims(**data["dims"])
-            self._learner = Learner(config, self.dims, with_buffer=False)
+            self._learner = Learner(config, self.dims, training=False)
             self._learner.load_policy_state(data["policy"])
         except (KeyError, TypeError, ValueError, RuntimeError) as exc:
             raise InputError(f"checkpoint {self.checkpoint} does not fit this planopt"
