@@ -11,6 +11,7 @@ import pytest
 from planopt.cli import main
 from planopt.errors import InputError
 from planopt.search import api
+from planopt.search.episode import run_episode
 from planopt.search.linear_model import build_model
 from planopt.solvers import make_solver
 
@@ -75,3 +76,27 @@ def test_solve_whole_episode_and_first_window(tmp_path, solver):
     assert main(["solve", SMALL, "--solver", solver, "--steps", "1", "--quiet",
                  "--out", str(out), "--force"]) == 0
     assert len(json.loads(out.read_text())["decisions"]) == 1
+
+
+CROWDED = [{"type": t, "start": [x, y], "heading": 2}
+           for (x, y), t in zip([(4, 3), (5, 3), (6, 3), (4, 4), (5, 4), (6, 4)],
+                                ["radar", "optical"] * 3, strict=True)]
+
+
+@pytest.mark.parametrize("solver", ["milp", "lp", "qp"])
+def test_crowded_episode_is_conflict_free_and_repeatable(small_search, solver):
+    # run_episode itself raises on a plan with a conflict; milp with one worker and time to
+    # spare is deterministic, so its decisions repeat exactly
+    def run():
+        scenario = small_search(world__grid=[11, 9], world__uavs=CROWDED, steps=8,
+                                solver__name=solver, solver__horizon=3,
+                                solver__time_limit=20.0)
+        return run_episode(scenario)
+
+    first = run()
+    assert len(first.decisions) == 8
+    assert all(d["bound"] >= d["objective"] for d in first.decisions)
+    if solver == "milp":
+        assert all(d["status"] == "optimal" for d in first.decisions)
+        again = run()
+        assert [d["plan"] for d in again.decisions] == [d["plan"] for d in first.decisions]
