@@ -23,4 +23,5 @@ def test_ray_backend_gives_the_local_csv(tmp_path, capsys):
     local = (tmp_path / "local" / "results.csv").read_bytes()
     assert local == (tmp_path / "ray" / "results.csv").read_bytes()
     assert local.count(b"\n") == 1 + 3 * 2
-    assert "(ray backend, 2 workers" in (tmp_path / "ray" / "report.md").read_text()
+    header = (tmp_path / "ray" / "report.md").read_text()
+    assert "(ray backend, 2 workers of one thread each)" in header

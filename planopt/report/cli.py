@@ -56,6 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     if out.exists() and not out.is_dir():
         raise InputError(f"{out} exists and is not a folder", field="--out")
     started = time.perf_counter()
+    load_start = os.getloadavg()[0]
     started_utc = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M")
     try:
         run = run_suite(suite, out, backend=args.backend, jobs=args.jobs,
@@ -70,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     write_csv(out / "timing.csv", *timing_table(outcomes))
     info = RunInfo(command="planopt report " + shlex.join(argv), backend=args.backend,
                    jobs=args.jobs, address=args.address, started_utc=started_utc,
-                   wall_s=time.perf_counter() - started)
+                   wall_s=time.perf_counter() - started, load_start=load_start)
     blocks = build(suite, run, info, out)
     atomic_write_bytes(out / "report.md", to_markdown(blocks).encode())
     atomic_write_bytes(out / "report.html", to_html(blocks, suite.title, out).encode())

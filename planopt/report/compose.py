@@ -31,6 +31,7 @@ class RunInfo:
     address: str | None
     started_utc: str
     wall_s: float
+    load_start: float        # 1-minute load average when the runs started
 
 
 def _cpu() -> str:
@@ -41,6 +42,24 @@ def _cpu() -> str:
     except OSError:
         pass
     return platform.processor() or platform.machine()
+
+
+def code_revision() -> str | None:
+    """The git commit planopt runs from (with "+ changes" if the tree is dirty), if any."""
+    import subprocess
+
+    root = Path(__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
+                                "--untracked-files=no"], capture_output=True, text=True,
+                               timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if head.returncode != 0:
+        return None
+    return head.stdout.strip() + (" + uncommitted changes" if dirty.stdout.strip() else "")
 
 
 def versions() -> str:
@@ -56,15 +75,17 @@ def versions() -> str:
 def header(suite: Suite, run: SuiteRun, info: RunInfo) -> list[Block]:
     where = (f"Ray at {info.address}" if info.backend == "ray" and info.address else
              f"{info.backend} backend, {info.jobs} worker{'s' if info.jobs != 1 else ''}"
-             " (one thread each)")
+             " of one thread each")
     lines = [
         f"**Command:** `{info.command}`",
         f"**Generated:** {info.started_utc} UTC; runs took {info.wall_s:.0f} s ({where});"
         f" {len(suite.runs)} runs: {run.ran} run now, {run.cached} from the cache"
         + (f", **{run.failed} failed**" if run.failed else ""),
         f"**Machine:** {_cpu()}, {os.cpu_count()} cores, {platform.system()}"
-        f" {platform.release()} ({platform.machine()})",
-        f"**Versions:** {versions()}",
+        f" {platform.release()} ({platform.machine()}); load average {info.load_start:.1f}"
+        f" at the start, {os.getloadavg()[0]:.1f} at the end",
+        f"**Versions:** {versions()}"
+        + (f"; code at git {rev}" if (rev := code_revision()) else ""),
         f"**Seeds:** {', '.join(map(str, suite.seeds))}",
         f"**Suite:** `{suite.path}`",
     ]
