@@ -89,3 +89,14 @@ def test_same_seed_same_targets_whatever_the_uavs_do(small_search):
         a.move_targets()
         b.move_targets()
     assert np.array_equal(a.target_xy, b.target_xy)
+
+
+def test_per_cell_prior_map_is_the_initial_map_and_the_reset_value(small_search):
+    prior = [[0.1 * ((x + y) % 5) + 0.05 for x in range(10)] for y in range(8)]
+    world = stationary_world(small_search, 0, world__map={"prior": prior})
+    expected = np.array(prior)
+    assert np.array_equal(world.infomap.p, expected)
+    assert world.infomap.p[2, 7] == prior[2][7]          # prior[y][x] is cell (x, y)
+    world.infomap.p[3, 4] = 0.99                         # force a declaration there
+    world.confirm()
+    assert world.infomap.p[3, 4] == expected[3, 4]
