@@ -281,7 +281,8 @@ def training_curves(curves: list[tuple[str, str, str, np.ndarray, np.ndarray]],
     cmap = plt.get_cmap("tab10")
     for i, (label, _, _, x, runs) in enumerate(curves):
         mean, lo, hi = band(runs)
-        ax.plot(x, mean, color=cmap(i), lw=1.6, label=f"{label} ({runs.shape[0]} seeds)")
+        seeds = f"{runs.shape[0]} seed{'s' if runs.shape[0] != 1 else ''}"
+        ax.plot(x, mean, color=cmap(i), lw=1.6, label=f"{label} ({seeds})")
         ax.fill_between(x, lo, hi, color=cmap(i), alpha=0.18, lw=0)
     ax.set_xlabel(curves[0][1])
     ax.set_ylabel(curves[0][2])
