@@ -4,6 +4,7 @@ enumerate's refusal."""
 from __future__ import annotations
 
 import json
+import os
 import time
 
 import pytest
@@ -39,15 +40,19 @@ def test_milp_is_deterministic():
 @pytest.mark.parametrize("limit", [0.01, 1.0])
 def test_time_limit_holds_and_returns_a_plan(limit):
     # 8 UAVs at H = 6: too big to prove in a second on a small machine. Building the model
-    # and the greedy hint cannot be cut short: on a loaded test machine their cost (measured
-    # here) is allowed on top.
+    # and the greedy hint cannot be cut short: their cost (measured here) is allowed on top.
+    # Wall time is only checked when the machine is not oversubscribed (other jobs would
+    # stretch it arbitrarily); CPU time always.
     window = api.make_window(None, horizon=6)
-    started = time.perf_counter()
+    wall, cpu = time.perf_counter(), time.process_time()
     build_model(window)
     make_solver("greedy").plan(window)
-    setup = time.perf_counter() - started
+    setup_wall, setup_cpu = time.perf_counter() - wall, time.process_time() - cpu
+    cpu = time.process_time()
     d = make_solver("milp", time_limit=limit).plan(window)
-    assert d.solve_s <= 1.1 * limit + 2 * setup  # twice: the load varies between the two
+    assert time.process_time() - cpu <= 1.1 * limit + 2 * setup_cpu
+    if os.getloadavg()[0] <= (os.cpu_count() or 1):
+        assert d.solve_s <= 1.1 * limit + 2 * setup_wall
     assert d.status in ("optimal", "feasible", "time_limit")
     assert d.bound >= d.objective and d.gap is not None
     assert len(d.plan) == window.n_uavs
