@@ -48,8 +48,9 @@ def test_time_limit_holds_and_returns_a_plan(limit):
     build_model(window)
     make_solver("greedy").plan(window)
     setup_wall, setup_cpu = time.perf_counter() - wall, time.process_time() - cpu
+    milp = make_solver("milp", time_limit=limit)  # imports ortools: not the decision's time
     cpu = time.process_time()
-    d = make_solver("milp", time_limit=limit).plan(window)
+    d = milp.plan(window)
     assert time.process_time() - cpu <= 1.1 * limit + 2 * setup_cpu
     if os.getloadavg()[0] <= (os.cpu_count() or 1):
         assert d.solve_s <= 1.1 * limit + 2 * setup_wall
