@@ -1,8 +1,10 @@
 """The window objective J as a model linear in path binaries plus cover binaries on contested
 cells (DESIGN 3.5); shared by the exact (CP-SAT) and relaxed (LP, QP) solvers.
 
-Paths of all UAVs are numbered flat: path p is path ``p - offset[i]`` of UAV ``path_uav[p]``.
-For a plan (one path per UAV, y_p in {0, 1}) the model's value
+The model's paths of all UAVs are numbered flat: path p is window path ``path_index[p]`` of
+UAV ``path_uav[p]``; paths another path of the same UAV dominates are left out (see
+``undominated``), and ``restrict`` drops more (the exact solver's LP fixing). For a plan
+(one path per UAV, y_p in {0, 1}) the model's value
 
     constant + path_gain @ y + cell_value @ z,   z_c = min(1, cover[c] @ y)
 
