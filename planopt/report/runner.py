@@ -48,7 +48,7 @@ def run_suite(suite: Suite, out_dir: str | Path, *, backend: str = "local", jobs
     for spec, key in zip(suite.runs, keys, strict=True):
         if (fresh or not cache.has(key)) and key not in todo:
             todo[key] = spec.scenario
-    fresh_results: dict[str, dict[str, Any]] = {}
+    finished: dict[str, tuple[str | None, float]] = {}     # key -> (error, wall seconds)
     labels = {key: f"{s.scenario_label}/{s.solver_label}/seed {s.seed}"
               for s, key in zip(suite.runs, keys, strict=True)}
     cached_count = len(set(keys) - set(todo))
@@ -58,23 +58,20 @@ def run_suite(suite: Suite, out_dir: str | Path, *, backend: str = "local", jobs
             key = payload["key"]
             if payload["error"] is None:
                 cache.store(key, payload["result"], payload["trace"])
-            fresh_results[key] = payload
+            finished[key] = (payload["error"], payload["wall_s"])
             status = "failed" if payload["error"] else f"{payload['wall_s']:.1f} s"
             tracker.advance(1, f"{labels[key]} {status}")
 
         run_tasks(list(todo.items()), backend, jobs, address, on_done)
     outcomes = []
     for spec, key in zip(suite.runs, keys, strict=True):
-        payload = fresh_results.get(key)
-        if payload is not None and payload["error"] is not None:
-            outcomes.append(Outcome(spec, key, None, cached=False, error=payload["error"],
-                                    wall_s=payload["wall_s"]))
-        elif payload is not None:
-            # Read back what was stored, so a fresh run and a cached one look the same.
-            outcomes.append(Outcome(spec, key, cache.load(key), cached=False,
-                                    wall_s=payload["wall_s"]))
-        else:
+        if key not in finished:
             outcomes.append(Outcome(spec, key, cache.load(key), cached=True))
-    return SuiteRun(outcomes=tuple(outcomes), ran=len(todo) - sum(
-        1 for p in fresh_results.values() if p["error"]), cached=cached_count,
-        failed=sum(1 for p in fresh_results.values() if p["error"]))
+            continue
+        error, wall_s = finished[key]
+        # A fresh run is read back from what was stored, so it looks as a cached one will.
+        record = None if error is not None else cache.load(key)
+        outcomes.append(Outcome(spec, key, record, cached=False, error=error, wall_s=wall_s))
+    failed = sum(error is not None for error, _ in finished.values())
+    return SuiteRun(outcomes=tuple(outcomes), ran=len(finished) - failed,
+                    cached=cached_count, failed=failed)
