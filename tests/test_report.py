@@ -163,3 +163,18 @@ def test_report_help_and_options_before_the_suite(capsys):
         main(["report", "--help"])
     assert done.value.code == 0
     assert "--backend {local,ray}" in capsys.readouterr().out
+
+
+def test_a_failed_run_is_reported_not_cached_and_retried(tmp_path, capsys):
+    suite = write_suite(tmp_path, {"name": "fail", "seeds": 1, "scenarios": [
+        {"scenario": "uav_search", "overrides": {"steps": 1}, "solvers": ["enumerate", "sweep"]}]})
+    out = tmp_path / "out"
+    for _ in range(2):        # the second time, sweep is cached and enumerate tried again
+        assert main(["report", str(suite), "--out", str(out), "--jobs", "1", "--quiet"]) == 1
+        assert "error: 1 runs failed" in capsys.readouterr().err
+        rows = read_csv(out / "results.csv")
+        assert [(r["solver"], r["status"]) for r in rows] == [("enumerate", "failed"),
+                                                              ("sweep", "ok")]
+        assert len(list((out / "runs").glob("*.json"))) == 1      # only the run that finished
+    md = (out / "report.md").read_text()
+    assert "## Failed runs" in md and "max_plans" in md and "Traceback" not in md
