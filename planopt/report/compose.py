@@ -110,6 +110,15 @@ def solver_table(suite: Suite) -> Table:
     return Table(header=("solver", "kind", "model", "options", "what it is"), rows=tuple(rows))
 
 
+def _relative(path: str) -> str:
+    """``path`` relative to the working folder where it lies below it (shorter, portable)."""
+    resolved = Path(path).resolve()
+    try:
+        return str(resolved.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(resolved)
+
+
 def build(suite: Suite, run: SuiteRun, info: RunInfo, out_dir: Path) -> list[Block]:
     """Every block of the report; figures are written into ``out_dir`` on the way."""
     outcomes = list(run.outcomes)
@@ -159,6 +168,11 @@ def build(suite: Suite, run: SuiteRun, info: RunInfo, out_dir: Path) -> list[Blo
         fig = figures.training_curves(curves, out_dir, "training.png")
         if fig is not None:
             blocks.append(fig)
+        used = [f"{t.label}: " + ", ".join(f"`{_relative(f)}`" for f in t.files)
+                for t in suite.training if t.files]
+        if used:
+            blocks.append(Paragraph("Logs (`planopt train`'s log.csv, one per seed):  \n"
+                                    + "  \n".join(used)))
         missing = [t.label for t in suite.training if not t.files]
         if missing:
             blocks.append(Paragraph(f"No training logs found for: {', '.join(missing)}."))
