@@ -100,7 +100,11 @@ def run_ray(tasks: list[Task], jobs: int, address: str | None, on_done: OnDone) 
     options: dict[str, Any] = {"runtime_env": {"env_vars": dict(THREAD_ENV)},
                                "log_to_driver": False, "configure_logging": False}
     if address:
-        ray.init(address=address, **options)
+        try:
+            ray.init(address=address, **options)
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            raise InputError(f"cannot connect to Ray at {address}: {exc}",
+                             field="--address") from None
     else:
         ray.init(num_cpus=jobs, include_dashboard=False, **options)
     try:
