@@ -22,7 +22,7 @@ import numpy as np
 
 VARIANT_LABELS = {"att-sched": "Att-Sched (paper: eq. 8 loss, argmax)",
                   "maddpg": "MADDPG (paper's baseline)",
-                  "att-sched-cost": "Att-Sched, cost-aware loss + Hungarian decoding (ours)"}
+                  "att-sched-cost4": "Att-Sched, cost-aware loss + Hungarian decoding (ours)"}
 
 
 def read_runs(runs: Path) -> dict[str, dict[int, list[dict[str, float]]]]:
@@ -71,7 +71,7 @@ def curves(runs: Path, out: Path) -> dict:
         # two evaluations of the seed-mean curve) that the curve never leaves again by more.
         final = mean[-2:].mean()
         close = np.abs(mean - final) <= 0.05 * abs(final)
-        first = next(i for i in range(length) if close[i:].all())
+        first = next((i for i in range(length) if close[i:].all()), length - 1)
         steps = np.array([r[-1]["env_steps"] for r in rows])
         train_s = np.array([r[-1]["train_s"] for r in rows])
         cpu_s = np.array([r[-1]["cpu_s"] for r in rows])
@@ -92,6 +92,15 @@ def curves(runs: Path, out: Path) -> dict:
                  "gap_hungarian", "conflict_rate_argmax", "eval_return_hungarian")}
         if np.isfinite(last["optimal_rate_argmax"]).all():
             summary[variant]["final_eval"] = {k: float(v.mean()) for k, v in last.items()}
+    reference = hungarian_reference()
+    ax.axhline(reference, color="k", ls="--", lw=1,
+               label=f"hungarian + go-to-goal controller, same episodes ({reference:.1f})")
+    lowest = min(float(np.min(line.get_ydata())) for line in ax.get_lines()[:-1])
+    if lowest < -300:  # the early exploration dip would flatten everything else
+        ax.set_ylim(-300, 0)
+        ax.text(0.01, 0.02, f"y clipped at -300 (early dip to {lowest:.0f})",
+                transform=ax.transAxes, fontsize=7)
+    summary["hungarian_reference_return"] = reference
     ax.set_xlabel("training episodes")
     ax.set_ylabel("evaluation return (200 fixed episodes)")
     ax.set_title("Training curves, mean and 95% band over seeds (cf. paper Fig. 5)")
@@ -102,6 +111,19 @@ def curves(runs: Path, out: Path) -> dict:
     fig.savefig(out / "training_curves.png", dpi=130)
     (out / "curves_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def hungarian_reference(episodes: int = 200, seed: int = 1_000_003) -> float:
+    """Mean return of hungarian + controller on the training runs' evaluation episodes
+    (the runner seeds its env with the scenario seed, as ``evaluate`` does with
+    ``Config.eval_seed``, so the states are the same)."""
+    from planopt.assign.episode import run_episodes
+    from planopt.scenario import load_scenario
+
+    base = Path(__file__).resolve().parent.parent / "planopt" / "scenarios" / "jobshop.yaml"
+    scenario = load_scenario(base, overrides={"solver.name": "hungarian",
+                                              "episodes": episodes, "seed": seed})
+    return float(run_episodes(scenario).metrics["episode_return"])
 
 
 def quality(checkpoints: list[str], out: Path, episodes: int, seed: int,
