@@ -29,7 +29,7 @@ scenarios:
 training:                         # the logs `planopt train` writes, one folder per seed
   - label: "Att-Sched (paper's loss, argmax decoding)"
     logs: "../../../runs/att-sched-seed*/log.csv"
-  - label: "Att-Sched, cost-aware loss (ours)"
-    logs: "../../../runs/att-sched-cost-seed*/log.csv"
+  - label: "Att-Sched, cost-aware loss + Hungarian decoding (ours)"
+    logs: "../../../runs/att-sched-cost4-seed*/log.csv"
   - label: "MADDPG (the paper's baseline)"
     logs: "../../../runs/maddpg-seed*/log.csv"
