@@ -28,6 +28,7 @@ import warnings
 
 import cvxpy as cp
 import numpy as np
+import scipy.sparse as sp
 
 from planopt.search.linear_model import WindowModel, build_model
 from planopt.search.rounding import round_and_repair
@@ -56,7 +57,6 @@ def _timings(problem: cp.Problem) -> dict:
 class _Relaxation:
     kind = "relaxed"
     model = "uav_search"
-    solver_name: str
 
     def __init__(self, time_limit: float = 10.0, seed: int = 0, verbose: bool = False):
         if time_limit <= 0:
@@ -160,9 +160,8 @@ def _primal(var) -> np.ndarray:
     return np.zeros(var.shape) if var.value is None else np.asarray(var.value, dtype=float)
 
 
-def _uav_rows(model: WindowModel):
-    import scipy.sparse as sp
-
+def _uav_rows(model: WindowModel) -> sp.csr_matrix:
+    """(n, P): row i sums UAV i's path variables."""
     n = len(model.offset) - 1
     return sp.csr_matrix((np.ones(model.n_paths), (model.path_uav, np.arange(model.n_paths))),
                          shape=(n, model.n_paths))
