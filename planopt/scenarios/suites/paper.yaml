@@ -26,10 +26,10 @@ scenarios:
   - scenario: ../jobshop_large.yaml
     label: jobshop-large
     exclude: [att-sched, maddpg]  # their checkpoints are trained for 3 robots and 3 tasks
-training:                         # the logs `planopt train` writes, one folder per seed
+training:                         # planopt train's logs (its log.csv), one per seed
   - label: "Att-Sched (paper's loss, argmax decoding)"
-    logs: "../../../runs/att-sched-seed*/log.csv"
+    logs: "../../../reports/training/logs/att-sched-seed*.csv"
   - label: "Att-Sched, cost-aware loss + Hungarian decoding (ours)"
-    logs: "../../../runs/att-sched-cost4-seed*/log.csv"
+    logs: "../../../reports/training/logs/att-sched-cost4-seed*.csv"
   - label: "MADDPG (the paper's baseline)"
-    logs: "../../../runs/maddpg-seed*/log.csv"
+    logs: "../../../reports/training/logs/maddpg-seed*.csv"
