@@ -1,10 +1,11 @@
 """Training figures for reports/training: curves over seeds (the paper's Fig. 5),
 throughput, time to convergence, and assignment quality against the exact optimum.
 
-    python -m learned.report curves RUNS_DIR --out reports/training
+    python -m learned.report curves reports/training/logs --out reports/training
     python -m learned.report quality --out reports/training [--episodes 500] CHECKPOINT...
 
-``curves`` reads RUNS_DIR/<variant>-seed<k>/log.csv (written by ``planopt train``);
+``curves`` reads DIR/<variant>-seed<k>/log.csv (run folders of ``planopt train``) or
+DIR/<variant>-seed<k>.csv (copies, as committed in reports/training/logs);
 ``quality`` runs each checkpoint through planopt's own episode runner on the packaged
 ``jobshop`` scenario, next to ``hungarian`` with the go-to-goal controller on the same
 episodes (same scenario seed, so the same states).
@@ -26,10 +27,13 @@ VARIANT_LABELS = {"att-sched": "Att-Sched (paper: eq. 8 loss, argmax)",
 
 
 def read_runs(runs: Path) -> dict[str, dict[int, list[dict[str, float]]]]:
-    """variant -> seed -> log rows (numbers; blanks as NaN)."""
+    """variant -> seed -> log rows (numbers; blanks as NaN), from run folders
+    (``<variant>-seed<k>/log.csv``) or copied logs (``<variant>-seed<k>.csv``)."""
     out: dict[str, dict[int, list[dict[str, float]]]] = {}
-    for log in sorted(runs.glob("*-seed*/log.csv")):
-        match = re.fullmatch(r"(.+)-seed(\d+)", log.parent.name)
+    logs = [(p, p.parent.name) for p in runs.glob("*-seed*/log.csv")]
+    logs += [(p, p.stem) for p in runs.glob("*-seed*.csv")]
+    for log, name in sorted(logs):
+        match = re.fullmatch(r"(.+)-seed(\d+)", name)
         if not match:
             continue
         rows = [{k: float(v) if v != "" else float("nan") for k, v in row.items()}
