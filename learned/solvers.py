@@ -28,13 +28,12 @@ FIELD = "solver.options.checkpoint"
 def load_checkpoint(path: str | Path, algorithm: str) -> dict[str, Any]:
     """Read a ``policy.pt`` written by ``planopt train``; InputError (exit 2) if it is
     missing, unreadable, of another format or of another algorithm."""
-    import torch
-
     path = Path(path)
-    if not path.is_file():
+    if not path.is_file():  # before importing torch: a typo should fail fast
         raise InputError(f"checkpoint {path} not found; train one with `planopt train"
                          f" {algorithm} --out DIR` and pass checkpoint: DIR/policy.pt",
                          field=FIELD)
+    import torch
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many kinds for a bad file
@@ -59,12 +58,12 @@ class _LearnedSolver:
         (paper) or hungarian (conflict-free), default the one it was trained with;
         ``actor``: ``policy`` (the trained actors drive) or ``controller`` (ours: only the
         learned assignment is used, planopt's go-to-goal controller drives)."""
+        self.checkpoint = Path(checkpoint) if checkpoint else CHECKPOINT_DIR / f"{self.name}.pt"
+        data = load_checkpoint(self.checkpoint, self.name)
         import torch
 
         from learned.attsched import Config, Dims, Learner
 
-        self.checkpoint = Path(checkpoint) if checkpoint else CHECKPOINT_DIR / f"{self.name}.pt"
-        data = load_checkpoint(self.checkpoint, self.name)
         try:
             config = Config.from_dict(data["config"])
             self.dims = Dims(**data["dims"])
