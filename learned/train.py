@@ -23,7 +23,6 @@ import io
 import json
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -101,7 +100,7 @@ def train(config, world, out: Path, resume: bool = False, quiet: bool = False,
     rows: list[dict[str, Any]] = []
     iteration, updates, wall_before, train_before, cpu_before = 0, 0, 0.0, 0.0, 0.0
     if resume:
-        state = torch.load(out / "resume.pt", weights_only=False)
+        state = torch.load(out / "resume.pt", weights_only=True)
         learner.load_training_state(state["learner"])
         iteration, rows = state["iteration"], state["rows"]
         updates, wall_before, train_before = state["updates"], state["wall_s"], state["train_s"]
@@ -277,7 +276,6 @@ def main(algorithm: str, argv: list[str]) -> int:
     elif (out / "resume.pt").exists() and not args.force:
         raise InputError(f"{out} holds a run; pass --resume to continue it or --force to"
                          " start afresh", field="--out")
-    config = replace(config)  # frozen, validated
     last = train(config, world, out, resume=args.resume, quiet=args.quiet, command=command)
     if not args.quiet:
         print(f"wrote {out}/policy.pt, {out}/log.csv; final eval return"
