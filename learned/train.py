@@ -176,8 +176,11 @@ def train(config, world, out: Path, resume: bool = False, quiet: bool = False,
             if iteration % checkpoint_period == 0 or iteration == iterations:
                 save(final=iteration == iterations)
             last = rows[-1]
-            tracker.advance(config.n_envs,
-                            f"train return {np.mean(returns):.1f} eval {last['eval_return']:.1f}")
+            losses = {k: last.get(k) for k in ("critic_loss", "actor_loss", "scheduler_loss")}
+            loss_note = " ".join(f"{k.split('_')[0]} {v:.3g}" for k, v in losses.items()
+                                 if v is not None and v == v)
+            tracker.advance(config.n_envs, f"return {np.mean(returns):.1f} eval"
+                                           f" {last['eval_return']:.1f} loss {loss_note}")
     return rows[-1]
 
 
