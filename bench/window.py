@@ -78,7 +78,7 @@ def run_suite(suite: str, n_windows: int, workers: int, limit: float | None = No
           f" slowest {max(d.solve_s for d in milp) / limit:.2f} x the limit;"
           f" gap <= 1 % in {sum(d.gap <= 0.01 for d in milp)}/{len(rows)}")
     proven = [r for r, ok in zip(rows, optimal, strict=True) if ok]
-    if proven:
+    if proven and "greedy" in solvers:
         share = np.array([r["greedy"].objective / r["milp"].objective for r in proven])
         print(f"  greedy / optimum over the {len(proven)} proven windows: mean"
               f" {100 * share.mean():.3f} %, worst {100 * share.min():.3f} %")
