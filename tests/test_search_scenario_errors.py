@@ -108,3 +108,17 @@ def test_directory_and_bad_yaml(tmp_path, capsys):
     assert main(["solve", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"error: {path}: not valid YAML at line")
+
+
+def test_starts_with_no_conflict_free_first_window_exit_2(tmp_path, capsys):
+    # From (0, 0) facing NW and (0, 2) facing SW, the only moves that keep both UAVs able to
+    # fly on both enter (0, 1) at H = 1: every joint plan collides.
+    raw = with_change("world.uavs", [{"type": "radar", "start": [0, 0], "heading": 3},
+                                     {"type": "optical", "start": [0, 2], "heading": 5}])
+    raw["world"]["grid"] = [9, 9]
+    raw["solver"]["horizon"] = 1
+    path = tmp_path / "jam.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    assert main(["solve", str(path), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {path}: world.uavs: ") and "no conflict-free plan" in err

@@ -5,6 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 
+class NoJointPlan(RuntimeError):
+    """No joint plan of the window is free of conflicts (or none was found)."""
+
+
 class ConflictTracker:
     """Paths already taken; answers which candidate paths of another UAV stay conflict-free.
 

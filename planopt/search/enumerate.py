@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from planopt.errors import InputError
+from planopt.search.conflicts import NoJointPlan
 from planopt.search.window import Window
 from planopt.solvers import Decision
 
@@ -91,7 +92,7 @@ class EnumerateSolver:
             if value[k] > best_value:
                 best_value, best_plan = value[k], tuple(int(v) for v in plans[k])
         if best_plan is None:
-            raise RuntimeError(f"step {window.step}: no conflict-free joint plan exists")
+            raise NoJointPlan(f"step {window.step}: no conflict-free joint plan exists")
         objective = window.evaluate(best_plan).total
         return window.decision(best_plan, "optimal", started=started, bound=objective,
                                info={"joint_plans": total, "feasible_plans": feasible_plans})

@@ -7,10 +7,11 @@ from typing import Any
 
 import numpy as np
 
+from planopt.errors import InputError
 from planopt.progress import NULL_TRACKER, Tracker, track
 from planopt.results import RunResult, decision_timing, timing_rows
 from planopt.scenario import UavSearchScenario, scenario_dict
-from planopt.search.conflicts import plan_conflicts
+from planopt.search.conflicts import NoJointPlan, plan_conflicts
 from planopt.search.params import SearchParams
 from planopt.search.window import Window, build_window
 from planopt.search.world import World
@@ -42,7 +43,15 @@ def run_episode(scenario: UavSearchScenario, solver: Solver | None = None,
     initial_targets = world.target_xy.copy()
     for _ in range(scenario.steps):
         window = window_at(world, scenario)
-        decision = solver.plan(window)
+        try:
+            decision = solver.plan(window)
+        except NoJointPlan as exc:
+            if world.t > 0:
+                raise
+            # At the start it is the scenario's doing: starts too close for H steps.
+            raise InputError(f"the UAVs' starts and headings leave no conflict-free plan for"
+                             f" the first {scenario.solver.horizon} steps ({exc}); space the"
+                             " starts or change headings", field="world.uavs") from None
         choice = window.choice_of(decision.plan)
         conflicts = plan_conflicts(window, choice)
         if conflicts:

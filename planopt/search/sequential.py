@@ -7,7 +7,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from planopt.search.conflicts import ConflictTracker
+from planopt.search.conflicts import ConflictTracker, NoJointPlan
 
 # score(i, covered_so_far) -> (K_i,) scores of UAV i's paths; the best free one is taken.
 ScoreFn = Callable[[int, np.ndarray], np.ndarray]
@@ -52,7 +52,7 @@ def sequential_plan(window, order: Sequence[int], score: ScoreFn,
         except NoFreePath as stuck:
             order.remove(stuck.uav)
             order.insert(0, stuck.uav)
-    raise RuntimeError(f"step {window.step}: no conflict-free joint plan found")
+    raise NoJointPlan(f"step {window.step}: no conflict-free joint plan found")
 
 
 def marginal_union_value(window, i: int, union: np.ndarray, values: np.ndarray,
