@@ -2,6 +2,7 @@
 throughput, time to convergence, and assignment quality against the exact optimum.
 
     python -m learned.report curves reports/training/logs --out reports/training
+    python -m learned.report full reports/training/logs/full50k-att-sched-s0.csv
     python -m learned.report quality --out reports/training [--episodes 500] CHECKPOINT...
 
 ``curves`` reads DIR/<variant>-seed<k>/log.csv (run folders of ``planopt train``) or
@@ -117,6 +118,40 @@ def curves(runs: Path, out: Path) -> dict:
     return summary
 
 
+def full_schedule(log: Path, out: Path, reference: float | None = None) -> dict:
+    """One run's curve (e.g. the paper's full 50,000 episodes) and its timing."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [{k: float(v) if v != "" else float("nan") for k, v in row.items()}
+            for row in csv.DictReader(log.open())]
+    episodes = [r["episodes"] for r in rows]
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    ax.plot(episodes, [r["eval_return"] for r in rows], marker="o", ms=3,
+            label="Att-Sched (paper), 1 seed")
+    reference = hungarian_reference() if reference is None else reference
+    ax.axhline(reference, color="k", ls="--", lw=1,
+               label=f"hungarian + controller ({reference:.1f})")
+    ax.set_ylim(max(-300, ax.get_ylim()[0]), 0)
+    ax.set_xlabel("training episodes")
+    ax.set_ylabel("evaluation return")
+    ax.set_title("The paper's full schedule: 50,000 episodes of 50 steps")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(out / "full_schedule.png", dpi=130)
+    last = rows[-1]
+    return {"episodes": int(last["episodes"]), "env_steps": int(last["env_steps"]),
+            "updates": int(last["updates"]), "wall_s": last["wall_s"],
+            "train_s": last["train_s"], "cpu_s": last["cpu_s"],
+            "env_steps_per_s_wall": last["env_steps"] / last["train_s"],
+            "env_steps_per_s_cpu": last["env_steps"] / last["cpu_s"],
+            "final_eval_return": last["eval_return"],
+            "best_eval_return": max(r["eval_return"] for r in rows)}
+
+
 def hungarian_reference(episodes: int = 200, seed: int = 1_000_003) -> float:
     """Mean return of hungarian + controller on the training runs' evaluation episodes
     (the runner seeds its env with the scenario seed, as ``evaluate`` does with
@@ -180,6 +215,9 @@ def main(argv: list[str] | None = None) -> int:
     c = sub.add_parser("curves")
     c.add_argument("runs", type=Path)
     c.add_argument("--out", type=Path, default=Path("reports/training"))
+    f = sub.add_parser("full")
+    f.add_argument("log", type=Path)
+    f.add_argument("--out", type=Path, default=Path("reports/training"))
     q = sub.add_parser("quality")
     q.add_argument("checkpoints", nargs="+")
     q.add_argument("--out", type=Path, default=Path("reports/training"))
@@ -189,6 +227,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.what == "curves":
         print(json.dumps(curves(args.runs, args.out), indent=2))
+    elif args.what == "full":
+        summary = full_schedule(args.log, args.out)
+        (args.out / "full_schedule.json").write_text(json.dumps(summary, indent=2) + "\n")
+        print(json.dumps(summary, indent=2))
     else:
         for row in quality(args.checkpoints, args.out, args.episodes, args.seed,
                            args.reassign_every):
