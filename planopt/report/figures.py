@@ -141,7 +141,7 @@ def trajectories(label: str, by_solver: dict[str, list[Outcome]], seed: int, out
     plt = _plt()
     cols = min(4, len(chosen))
     rows = -(-len(chosen) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 4.0 * rows + 0.6), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 4.1 * rows + 1.0), squeeze=False)
     for ax, (solver, outcome) in zip(axes.ravel(), chosen, strict=False):
         _trajectory_panel(ax, outcome.record, solver)
     for ax in axes.ravel()[len(chosen):]:
@@ -157,7 +157,10 @@ def trajectories(label: str, by_solver: dict[str, list[Outcome]], seed: int, out
                frameon=False)
     fig.suptitle(f"{label}, seed {seed}: trajectories over the final target-probability map"
                  " (darker = more likely)", fontsize=10)
-    fig.tight_layout(rect=(0, 0.05, 1, 0.97))
+    # Not tight_layout: with square map panels it lets each row's titles run into the row
+    # above; fixed margins leave room for the two-line titles.
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.6 / fig.get_figheight(),
+                        top=1 - 0.95 / fig.get_figheight(), wspace=0.06, hspace=0.28)
     return Figure(_save(fig, out_dir, name),
                   f"{label}, seed {seed}: UAV trajectories (squares: starts) over each"
                   " solver's final probability map, as in the paper's Fig. 6")
