@@ -60,3 +60,16 @@ def test_solvers_lists_registered(capsys):
 def test_validate_packaged_scenarios(capsys):
     for path in sorted(SCENARIO_DIR.glob("*.yaml")):
         assert main(["validate", str(path)]) == 0, path
+
+
+def test_outputs_get_the_usual_file_mode(tmp_path):
+    import os
+
+    from planopt.results import atomic_write_bytes
+
+    path = tmp_path / "f.json"
+    atomic_write_bytes(path, b"{}")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~mask
+    assert not list(tmp_path.glob(".*.tmp"))
