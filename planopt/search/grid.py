@@ -33,14 +33,13 @@ def spread(values: np.ndarray) -> np.ndarray:
     total mass and keeps values in [min v, max v]. It is the exact one-step prediction for a
     target that picks one of 8 directions uniformly and stays when that leaves the grid.
     """
-    ly, lx = values.shape
+    # Each neighbour sends 1/8 in: the 3x3 box sum (separable, zero outside) minus the
+    # cell itself; blocked moves stay home.
     padded = np.pad(values, 1)
-    received = np.zeros_like(values)
-    for dx, dy in HEADINGS:
-        # value arriving from neighbour (x - dx, y - dy) moving by (dx, dy)
-        received += padded[1 - dy:1 - dy + ly, 1 - dx:1 - dx + lx]
+    rows = padded[:, :-2] + padded[:, 1:-1] + padded[:, 2:]
+    box = rows[:-2] + rows[1:-1] + rows[2:]
     kept = (8 - neighbour_count(values.shape)) * values
-    return (received + kept) / 8.0
+    return (box - values + kept) / 8.0
 
 
 @lru_cache(maxsize=16)

@@ -46,28 +46,30 @@ def bayes_update(p: np.ndarray, cells: np.ndarray, detections: np.ndarray,
     """
     like_target = np.where(detections, p_detect, 1.0 - p_detect)
     like_empty = np.where(detections, p_false, 1.0 - p_false)
-    flat = p.ravel()
-    l1 = np.ones_like(flat)
-    l0 = np.ones_like(flat)
-    np.multiply.at(l1, cells, like_target)
-    np.multiply.at(l0, cells, like_empty)
-    numer = flat * l1
-    denom = numer + (1.0 - flat) * l0
-    out = np.where(denom > 0, numer / np.where(denom > 0, denom, 1.0), flat)
-    return out.reshape(p.shape)
+    # Only observed cells change: work on the distinct ones, not the whole map.
+    uniq, inverse = np.unique(cells, return_inverse=True)
+    l1 = np.ones(len(uniq))
+    l0 = np.ones(len(uniq))
+    np.multiply.at(l1, inverse, like_target)
+    np.multiply.at(l0, inverse, like_empty)
+    prior = p.ravel()[uniq]
+    numer = prior * l1
+    denom = numer + (1.0 - prior) * l0
+    out = p.astype(float, copy=True)
+    out.ravel()[uniq] = np.where(denom > 0, numer / np.where(denom > 0, denom, 1.0), prior)
+    return out
 
 
 def update_uncertainty(chi: np.ndarray, cells: np.ndarray, p_detect: np.ndarray,
                        tau: float) -> np.ndarray:
     """Observed cells chi <- (1 - P_D) chi per observation; the others regrow
     chi <- 1 - tau (1 - chi)."""
-    flat = chi.ravel()
-    shrink = np.ones_like(flat)
-    np.multiply.at(shrink, cells, 1.0 - p_detect)
-    observed = np.zeros(flat.shape, dtype=bool)
-    observed[cells] = True
-    out = np.where(observed, flat * shrink, 1.0 - tau * (1.0 - flat))
-    return out.reshape(chi.shape)
+    uniq, inverse = np.unique(cells, return_inverse=True)
+    shrink = np.ones(len(uniq))
+    np.multiply.at(shrink, inverse, 1.0 - p_detect)
+    out = 1.0 - tau * (1.0 - chi)
+    out.ravel()[uniq] = chi.ravel()[uniq] * shrink
+    return out
 
 
 def update_pheromone(s: np.ndarray, observed: np.ndarray, detected: np.ndarray, grow: float,

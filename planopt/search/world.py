@@ -50,6 +50,11 @@ class World:
                                    self.target_rng.integers(0, ly, params.target_count)], 1)
         self.target_alive = np.ones(params.target_count, dtype=bool)
         self.observed_ever = np.zeros(params.shape, dtype=bool)
+        # footprint offsets of all UAVs stacked in UAV order, and the UAV of each row
+        radii = params.radius[params.uav_type]
+        self._footprints = (
+            np.repeat(np.arange(params.n_uavs), (2 * radii + 1) ** 2),
+            np.concatenate([footprint_offsets(int(r)) for r in radii]).reshape(-1, 2))
         self.t = 0
         self.events = Events()
 
@@ -86,20 +91,16 @@ class World:
         occupied = np.zeros(prm.n_cells, dtype=bool)
         alive = self.target_xy[self.target_alive]
         occupied[alive[:, 1] * lx + alive[:, 0]] = True
-        cells, hits, pd, pf = [], [], [], []
-        for i in range(prm.n_uavs):
-            t = prm.uav_type[i]
-            pts = footprint_offsets(int(prm.radius[t])) + self.uav_xy[i]
-            draws = self.sensor_rng.random(len(pts))  # fixed count, in or out of the grid
-            inside = (pts[:, 0] >= 0) & (pts[:, 0] < lx) & (pts[:, 1] >= 0) & (pts[:, 1] < ly)
-            flat = pts[inside, 1] * lx + pts[inside, 0]
-            chance = np.where(occupied[flat], prm.p_detect[t], prm.p_false[t])
-            cells.append(flat)
-            hits.append(draws[inside] < chance)
-            pd.append(np.full(len(flat), prm.p_detect[t]))
-            pf.append(np.full(len(flat), prm.p_false[t]))
-        return (np.concatenate(cells), np.concatenate(hits), np.concatenate(pd),
-                np.concatenate(pf))
+        owner, offsets = self._footprints
+        pts = self.uav_xy[owner] + offsets
+        # One draw per footprint cell in UAV order, in or out of the grid: a fixed count.
+        draws = self.sensor_rng.random(len(pts))
+        inside = (pts[:, 0] >= 0) & (pts[:, 0] < lx) & (pts[:, 1] >= 0) & (pts[:, 1] < ly)
+        flat = pts[inside, 1] * lx + pts[inside, 0]
+        sensor = prm.uav_type[owner[inside]]
+        pd, pf = prm.p_detect[sensor], prm.p_false[sensor]
+        hits = draws[inside] < np.where(occupied[flat], pd, pf)
+        return flat, hits, pd, pf
 
     def sense_and_update(self) -> None:
         prm = self.params
