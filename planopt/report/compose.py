@@ -52,8 +52,10 @@ def code_revision() -> str | None:
     try:
         head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
                               capture_output=True, text=True, timeout=10)
+        # Only the code counts: the report being written (reports/) must not mark it dirty.
         dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
-                                "--untracked-files=no"], capture_output=True, text=True,
+                                "--untracked-files=no", "--", "planopt", "baselines",
+                                "learned", "pyproject.toml"], capture_output=True, text=True,
                                timeout=10)
     except (OSError, subprocess.SubprocessError):
         return None
