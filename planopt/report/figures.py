@@ -15,6 +15,7 @@ from planopt.report.document import Figure
 from planopt.report.runner import Outcome
 from planopt.report.stats import band, mean_ci, performance_profile
 from planopt.results import atomic_write_bytes
+from planopt.search.plot import capture_curve
 
 TYPE_COLOURS = ("tab:orange", "tab:cyan", "tab:pink", "tab:olive", "tab:purple")
 
@@ -52,11 +53,6 @@ def _ok(group: list[Outcome]) -> list[Outcome]:
     return [o for o in group if o.record is not None]
 
 
-def _event_curve(steps_list: list[int], steps: int) -> np.ndarray:
-    """(steps + 1,) count of events at or before each step."""
-    return np.searchsorted(np.sort(steps_list), np.arange(steps + 1), side="right")
-
-
 def capture_curves(label: str, by_solver: dict[str, list[Outcome]], palette: Palette,
                    out_dir: Path, name: str) -> Figure | None:
     plt = _plt()
@@ -70,9 +66,9 @@ def capture_curves(label: str, by_solver: dict[str, list[Outcome]], palette: Pal
         steps = ok[0].record.result["scenario"]["steps"]
         targets = ok[0].record.result["metrics"]["targets"]
         x = np.arange(steps + 1)
-        caps = np.array([_event_curve(o.record.result["metrics"]["capture_steps"], steps)
+        caps = np.array([capture_curve(o.record.result["metrics"]["capture_steps"], steps)
                          for o in ok])
-        fas = np.array([_event_curve([f[0] for f in o.record.trace.get("false_alarms", [])],
+        fas = np.array([capture_curve([f[0] for f in o.record.trace.get("false_alarms", [])],
                                      steps) for o in ok])
         colour = palette(solver)
         for axis, curves in ((ax, caps), (ax2, fas)):
