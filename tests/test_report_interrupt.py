@@ -9,8 +9,10 @@ import time
 
 import yaml
 
+# Runs long enough (about 0.5 s each on an idle machine) that the suite cannot finish in
+# the moment between the first stored run and the Ctrl-C.
 SUITE = {"name": "slow", "seeds": 6,
-         "scenarios": [{"scenario": "uav_search_small", "overrides": {"steps": 40},
+         "scenarios": [{"scenario": "uav_search", "overrides": {"steps": 60},
                         "solvers": ["greedy"]}]}
 
 
