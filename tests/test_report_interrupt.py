@@ -20,8 +20,11 @@ def test_interrupt_keeps_finished_runs_and_rerun_completes(tmp_path):
     suite, out = tmp_path / "suite.yaml", tmp_path / "out"
     suite.write_text(yaml.safe_dump(SUITE))
     command = [sys.executable, "-m", "planopt", "report", str(suite), "--out", str(out)]
+    # A shell that runs the tests in the background starts them with SIGINT ignored, which
+    # children inherit; give the report process the default, as a terminal's Ctrl-C would.
     proc = subprocess.Popen(command + ["--jobs", "2", "--quiet"], stderr=subprocess.PIPE,
-                            text=True)
+                            text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     runs = out / "runs"
     deadline = time.monotonic() + 120
     while not (runs.is_dir() and list(runs.glob("*.json"))):
