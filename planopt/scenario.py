@@ -437,22 +437,27 @@ def load_scenario(path: str | Path | None = None,
                   overrides: Mapping[str, Any] | Callable | None = None) -> Scenario:
     """Read and validate a scenario file; ``None`` is the packaged default (uav_search)."""
     path = Path(path) if path is not None else DEFAULT_SCENARIO
+    return parse_scenario(read_yaml(path), source=str(path), overrides=overrides)
+
+
+def read_yaml(path: str | Path) -> Any:
+    """The YAML document in ``path``; a missing, unreadable or malformed file is an
+    InputError naming the file (and the line, for bad YAML)."""
     source = str(path)
     try:
-        text = path.read_text()
+        text = Path(path).read_text()
     except FileNotFoundError:
         raise InputError("no such file", source=source) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read the file ({exc.__class__.__name__}: {exc})",
                          source=source) from None
     try:
-        raw = yaml.safe_load(text)
+        return yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         raise InputError(f"not valid YAML{where}: {getattr(exc, 'problem', exc)}",
                          source=source) from None
-    return parse_scenario(raw, source=source, overrides=overrides)
 
 
 def scenario_dict(scenario: Scenario) -> dict[str, Any]:

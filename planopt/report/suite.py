@@ -20,7 +20,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from planopt.errors import InputError
-from planopt.scenario import SCENARIO_DIR, parse_scenario, scenario_dict
+from planopt.scenario import SCENARIO_DIR, parse_scenario, read_yaml, scenario_dict
 from planopt.solvers import MODELS, solver_info, solver_keys
 
 # Constructor options that set a solver's thread count. Where a solver has one and the suite
@@ -291,19 +291,7 @@ def _training(entry: TrainingEntry, base: Path, field: str) -> TrainingLogs:
 def load_suite(path: str | Path) -> Suite:
     """Read and validate a suite file."""
     source = str(path)
-    try:
-        text = Path(path).read_text()
-    except FileNotFoundError:
-        raise InputError("no such file", source=source) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read the file ({exc})", source=source) from None
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise InputError(f"not valid YAML{where}: {getattr(exc, 'problem', exc)}",
-                         source=source) from None
+    raw = read_yaml(path)
     if not isinstance(raw, dict):
         raise InputError("the file must hold a mapping with `name` and `scenarios`",
                          source=source)
