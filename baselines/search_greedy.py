@@ -23,7 +23,8 @@ class GreedySolver:
     def plan(self, window):
         started = time.perf_counter()
         if self.use_pheromone:
-            own = [window.w_value * window.value_gain[i] for i in range(window.n_uavs)]
+            own = [window.w_value * window.value_gain[i] + window.cue_gain[i]
+                   for i in range(window.n_uavs)]
             potential = window.potential_gain
             swarm = window.swarm_value
         else:  # plan as if s were 0 everywhere; the result is still judged by the full J
@@ -32,7 +33,8 @@ class GreedySolver:
             for i in range(window.n_uavs):
                 values = objective.value_map(window.p, window.chi, zero,
                                              window.type_weights[window.uav_type[i]])
-                own.append(window.w_value * objective.path_values(window.covered[i], values))
+                own.append(window.w_value * objective.path_values(window.covered[i], values)
+                           + window.cue_gain[i])
                 potential.append(objective.path_potentials(
                     window.start_xy[i], window.paths_xy[i][:, -1], window.chi, window.shape))
             swarm = objective.value_map(window.p, window.chi, zero, window.swarm_weights)

@@ -1,7 +1,9 @@
 """Whole episodes of the default scenario flown by milp and by greedy, over seeds: targets
-captured, false alarms, and greedy's mean per-decision gap to the optimum.
+captured, false alarms, and greedy's mean per-decision gap to the optimum. Both plan on the
+scenario's objective (the default's: cue and confirm; ``--set objective.mode=paper`` for J).
 
-    planopt bench milp_vs_greedy [--seeds 10] [--steps 200] [--time-limit 2] [--workers 1]
+    planopt bench milp_vs_greedy [--seeds 10] [--first-seed 0] [--steps 200] [--horizon 4]
+                                 [--time-limit 2] [--workers 1] [--set KEY=VALUE ...]
 
 Greedy's gap at a decision is measured on the window greedy itself faces (milp solves that
 window too, for its bound), so it is the price of greedy's own choices along its trajectory.
@@ -13,6 +15,7 @@ import argparse
 import time
 
 import numpy as np
+import yaml
 
 from planopt.scenario import load_scenario
 from planopt.search.episode import run_episode
@@ -42,9 +45,10 @@ class _GreedyWithGap:
 
 
 def _ci(values) -> str:
-    values = np.asarray(values, dtype=float)
-    half = 1.96 * values.std(ddof=1) / np.sqrt(len(values)) if len(values) > 1 else 0.0
-    return f"{values.mean():.2f} ± {half:.2f}"
+    from planopt.report.stats import mean_ci
+
+    mean, half = mean_ci(list(np.asarray(values, dtype=float)))
+    return f"{mean:.2f} ± {half or 0.0:.2f}"
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -53,10 +57,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--time-limit", type=float, default=2.0)
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--horizon", type=int, default=4)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="scenario override, e.g. objective.mode=paper")
     args = parser.parse_args(argv)
+    extra = {k: yaml.safe_load(v) for k, v in (s.split("=", 1) for s in args.set)}
     rows = []
-    for seed in range(args.seeds):
-        overrides = {"seed": seed, "steps": args.steps, "solver.time_limit": args.time_limit}
+    for seed in range(args.first_seed, args.first_seed + args.seeds):
+        overrides = {**extra, "seed": seed, "steps": args.steps,
+                     "solver.time_limit": args.time_limit, "solver.horizon": args.horizon}
         started = time.perf_counter()
         milp_run = run_episode(load_scenario(None, overrides={**overrides, "solver.name": "milp",
                                                               "solver.options":
@@ -75,6 +85,8 @@ def main(argv: list[str] | None = None) -> None:
             "greedy_gap_max": float(np.max(greedy.gaps)),
             "proven": float(np.mean(greedy.proven)),
             "milp_optimal": milp_status.count("optimal") / len(milp_status),
+            "milp_bounded": sum(d["bound"] is not None for d in milp_run.decisions)
+            / len(milp_run.decisions),
             "milp_decision_median_s": milp_run.timing["decision_s"]["median"],
             "milp_s": milp_s,
         })
@@ -85,10 +97,13 @@ def main(argv: list[str] | None = None) -> None:
               f" {100 * r['greedy_gap_max']:.2f} %; milp optimal"
               f" {100 * r['milp_optimal']:.0f} % of decisions, median"
               f" {r['milp_decision_median_s']:.2f} s", flush=True)
-    print(f"\nover {len(rows)} seeds x {args.steps} steps (default scenario, H = 4, milp"
-          f" time limit {args.time_limit} s, {args.workers} worker(s)); mean ± 95% CI")
+    print(f"\nover {len(rows)} seeds x {args.steps} steps (default scenario, H ="
+          f" {args.horizon}, milp time limit {args.time_limit} s, {args.workers} worker(s));"
+          " mean ± 95% CI")
     print(f"  targets captured   milp {_ci([r['milp_captured'] for r in rows])}"
-          f"   greedy {_ci([r['greedy_captured'] for r in rows])}")
+          f"   greedy {_ci([r['greedy_captured'] for r in rows])}"
+          f"   paired milp - greedy"
+          f" {_ci([r['milp_captured'] - r['greedy_captured'] for r in rows])}")
     print(f"  false alarms       milp {_ci([r['milp_false'] for r in rows])}"
           f"   greedy {_ci([r['greedy_false'] for r in rows])}")
     print(f"  greedy per-decision gap to milp's bound: mean"
@@ -97,7 +112,9 @@ def main(argv: list[str] | None = None) -> None:
           f" (bound proven optimal at {100 * np.mean([r['proven'] for r in rows]):.1f} %"
           f" of decisions)")
     print(f"  milp decisions proven optimal: "
-          f"{100 * np.mean([r['milp_optimal'] for r in rows]):.1f} %")
+          f"{100 * np.mean([r['milp_optimal'] for r in rows]):.1f} %, with a bound:"
+          f" {100 * np.mean([r['milp_bounded'] for r in rows]):.1f} %; median decision"
+          f" {np.median([r['milp_decision_median_s'] for r in rows]):.3f} s")
 
 
 if __name__ == "__main__":

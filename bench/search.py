@@ -17,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import median_time, print_table  # noqa: E402
 
 from planopt.scenario import DEFAULT_SCENARIO, load_scenario, parse_scenario  # noqa: E402
-from planopt.search.episode import run_episode, window_at  # noqa: E402
+from planopt.search.episode import make_belief, run_episode, window_at  # noqa: E402
 from planopt.search.params import SearchParams  # noqa: E402
 from planopt.search.paths import feasible_paths  # noqa: E402
 from planopt.search.world import World  # noqa: E402
@@ -40,22 +40,28 @@ def world_step_ms(repeats: int) -> float:
     return 1e3 * statistics.median(times)
 
 
-def greedy_decision_ms(horizon: int, decisions: int) -> tuple[float, float, int]:
-    """Median ms to build the window and to plan it, along a greedy episode (8 UAVs)."""
-    scenario = load_scenario(DEFAULT_SCENARIO, overrides={"solver.horizon": horizon})
+def greedy_decision_ms(horizon: int, decisions: int, mode: str = "confirm"
+                       ) -> tuple[float, float, int]:
+    """Median ms to build the window and to plan it, along a greedy episode (8 UAVs), on the
+    default scenario with objective ``mode`` (confirm: suspects, hand-off and JH included)."""
+    scenario = load_scenario(DEFAULT_SCENARIO, overrides={"solver.horizon": horizon,
+                                                          "objective.mode": mode})
     params = SearchParams.from_scenario(scenario)
     world = World(params, 0)
+    belief = make_belief(params)
     solver = make_solver("greedy")
     build, plan = [], []
     for _ in range(decisions):
         t0 = time.perf_counter()
-        window = window_at(world, scenario)
+        window = window_at(world, scenario, belief)
         t1 = time.perf_counter()
         decision = solver.plan(window)
         t2 = time.perf_counter()
         build.append(t1 - t0)
         plan.append(t2 - t1)
-        world.step(np.array([cells[0] for cells in decision.plan]))
+        seen = world.step(np.array([cells[0] for cells in decision.plan]))
+        if belief is not None:
+            belief.update(seen)
     return 1e3 * statistics.median(build), 1e3 * statistics.median(plan), \
         max(window.path_counts())
 
@@ -66,15 +72,17 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv or [])
     rows = [["world step, 200x200 grid, 32 UAVs, 40 targets", f"{world_step_ms(200):.2f} ms",
              "<= 5 ms"]]
-    for h in (4, 5):
-        build, plan, k = greedy_decision_ms(h, 100)
-        rows.append([f"greedy decision, 8 UAVs, H = {h} ({k} paths a UAV): window + plan",
-                     f"{build + plan:.2f} ms ({build:.2f} + {plan:.2f})",
-                     "<= 20 ms" if h == 5 else ""])
+    for mode in ("paper", "confirm"):
+        for h in (4, 5):
+            build, plan, k = greedy_decision_ms(h, 100, mode)
+            target = {("paper", 5): "<= 20 ms", ("confirm", 5): "<= 5 ms"}.get((mode, h), "")
+            rows.append([f"greedy decision, {mode} objective, 8 UAVs, H = {h} ({k} paths a UAV):"
+                         " window + plan", f"{build + plan:.2f} ms ({build:.2f} + {plan:.2f})",
+                         target])
     scenario = load_scenario(DEFAULT_SCENARIO)
     episode = median_time(lambda: run_episode(scenario), args.repeats, warmup=0)
-    rows.append(["default episode end to end (50x50, 8 UAVs, 200 steps, greedy H=4)",
-                 f"{episode:.2f} s", "<= 10 s"])
+    rows.append(["default episode end to end (50x50, 8 UAVs, 200 steps, cue-confirm greedy"
+                 " H=4)", f"{episode:.2f} s", "<= 2 s"])
     print_table("planopt bench search (medians)", ["what", "median", "target"], rows)
 
 

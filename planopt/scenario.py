@@ -86,8 +86,9 @@ class PheromoneSpec(_Spec):
 
 
 class MapSpec(_Spec):
-    prior: float | list[list[Probability]] = Field(
-        0.5, description="p0: one number, or Ly rows of Lx values (prior[y][x] is cell (x, y))")
+    prior: Literal["calibrated"] | float | list[list[Probability]] = Field(
+        "calibrated", description="p0: 'calibrated' (targets.count / cells), one number, or Ly"
+                                  " rows of Lx values (prior[y][x] is cell (x, y))")
     confirm: float = Field(0.95, gt=0.0, le=1.0, description="p_confirm: declare a cell")
     tau: Probability = Field(0.95, description="uncertainty regrowth chi <- 1 - tau (1 - chi)")
     pheromone: PheromoneSpec = PheromoneSpec()
@@ -96,7 +97,7 @@ class MapSpec(_Spec):
     @classmethod
     def _prior_range(cls, value):
         if isinstance(value, float | int) and not 0.0 <= value <= 1.0:
-            raise ValueError(f"must be in [0, 1], got {value}")
+            raise ValueError(f"must be 'calibrated' or a number in [0, 1], got {value}")
         return value
 
 
@@ -202,19 +203,57 @@ class SearchWorldSpec(_Spec):
         return uavs
 
 
-class SearchObjectiveSpec(_Spec):
-    """Weights of J = wV JV + wE JE + wC JC (paper eq. 1) and the swarm weights of JC."""
+class ConfirmSpec(_Spec):
+    """Cue and confirm (objective mode ``confirm``): suspects handed to confirming UAVs, and
+    the hold term JH that keeps a suspect's predicted mass in its UAV's footprint."""
 
+    w_hold: NonNegative = Field(20.0, description="weight of the held predicted mass, per step")
+    w_reach: NonNegative = Field(10.0, description="weight of the suspect mass still in reach"
+                                                   " at the window's end (discounted by steps)")
+    reach_discount: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
+        0.9, description="gamma: a suspect d steps away is worth gamma^d of its mass")
+    w_look: tuple[NonNegative, NonNegative] = Field(
+        (200.0, 20.0), description="weight of the belief's excess over the prior in the cells a"
+                                   " path looks at: (confirming UAVs, the others)")
+    suspect_factor: Annotated[float, Field(gt=1.0, le=1e6)] = Field(
+        10.0, description="a cell is a suspect when its odds reach this factor x the prior odds")
+    suspect_radius: int = Field(2, ge=0, le=10, description="cells around a suspect whose"
+                                                              " excess mass is its own")
+    max_suspects: int = Field(16, ge=1, le=1000, description="strongest suspects considered")
+    share: Probability = Field(0.5, description="worth of a second confirming UAV on one suspect"
+                                                " relative to the first (0: never share)")
+    share_mass: NonNegative = Field(0.3, description="suspect mass from which a second UAV"
+                                                     " may be sent")
+    confirmers: list[str] | None = Field(
+        None, description="UAV types that take hand-offs (default: the type(s) of the highest"
+                          " detection odds ratio P_D / P_F)")
+    handoff: Literal["hungarian", "milp"] = Field(
+        "hungarian", description="assignment solver of the hand-off (planopt.assign)")
+    w_false_alarm: NonNegative = Field(
+        0.0, description="charge per expected false alarm of a look at a cell where one false"
+                         " positive would declare on the world's map")
+
+
+class SearchObjectiveSpec(_Spec):
+    """Weights of J = wV JV + wE JE + wC JC (paper eq. 1) and the swarm weights of JC; mode
+    ``confirm`` adds the cue-and-confirm term JH (see ``confirm``)."""
+
+    mode: Literal["paper", "confirm"] = Field(
+        "paper", description="paper: J as in IM-CSPH; confirm: J + JH (cue and confirm)")
     w_value: NonNegative = 1.0
     w_potential: NonNegative = 5.0
     w_coordination: NonNegative = 1.0
     swarm_weights: tuple[NonNegative, NonNegative, NonNegative] = (1.0, 1.0, 0.5)
+    confirm: ConfirmSpec = ConfirmSpec()
 
 
 class SearchSolverSpec(_Spec):
     name: str = "greedy"
     horizon: int = Field(4, ge=1, le=10, description="H, steps in the planning window")
     time_limit: float = Field(2.0, gt=0.0, description="seconds per decision")
+    belief: Literal["world", "calibrated"] = Field(
+        "world", description="the map the planner plans on: the world's (declaration) map, or"
+                             " its own calibrated map fed the same observations")
     options: dict[str, Any] = Field(default_factory=dict)
 
 
@@ -226,6 +265,16 @@ class UavSearchScenario(_Spec):
     world: SearchWorldSpec = SearchWorldSpec()
     objective: SearchObjectiveSpec = SearchObjectiveSpec()
     solver: SearchSolverSpec = SearchSolverSpec()
+
+    @model_validator(mode="after")
+    def _confirmers_known(self) -> UavSearchScenario:
+        names = self.objective.confirm.confirmers
+        bad = [(("objective", "confirm", "confirmers", i), f"unknown UAV type {n!r}; defined:"
+                f" {', '.join(self.world.uav_types)}")
+               for i, n in enumerate(names or []) if n not in self.world.uav_types]
+        if bad:
+            raise _FieldErrors(bad)
+        return self
 
 
 # ---------------------------------------------------------- robot_assignment (DESIGN 4)

@@ -1,7 +1,7 @@
 """The Solver protocol, the Decision it returns, and the registry (entry points, lazy).
 
 A solver is a class registered in the entry-point group ``planopt.solvers``. It has class
-attributes ``name``, ``kind`` (exact | relaxed | heuristic | learned) and ``model``
+attributes ``name``, ``kind`` (exact | relaxed | heuristic | learned | reference) and ``model``
 (uav_search | robot_assignment), is built from keyword options, and answers
 ``plan(problem) -> Decision`` for its model's problem type (a search ``Window`` or an
 ``AssignmentProblem``). planopt never imports ``baselines`` or ``learned`` by name.
@@ -22,7 +22,7 @@ from typing import Any, ClassVar, Literal, Protocol
 from planopt.errors import InputError
 
 GROUP = "planopt.solvers"
-KINDS = ("exact", "relaxed", "heuristic", "learned")
+KINDS = ("exact", "relaxed", "heuristic", "learned", "reference")
 MODELS = ("uav_search", "robot_assignment")
 Status = Literal["optimal", "feasible", "heuristic", "relaxed", "infeasible", "time_limit"]
 

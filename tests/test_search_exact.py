@@ -1,6 +1,8 @@
 """milp, lp, qp and greedy against the exhaustive oracle on random tiny windows (2-3 UAVs of
 mixed types, H <= 3, 8-12 cells a side, starts within two cells of each other so conflicts
-and overlaps bind), with a feasibility check written here, not borrowed from conflicts.py."""
+and overlaps bind), with a feasibility check written here, not borrowed from conflicts.py.
+Every test runs on the paper's J and on the cue-and-confirm objective (J + JH, with the
+false-alarm charge on, so path gains can be negative)."""
 
 from __future__ import annotations
 
@@ -14,10 +16,13 @@ from planopt.solvers import make_solver
 # milp both ways: with its LP stage (which may prove optimality alone) and CP-SAT alone
 SOLVERS = {"milp": ("milp", None), "milp-cpsat": ("milp", {"lp_fixing": False}),
            "lp": ("lp", None), "qp": ("qp", None), "greedy": ("greedy", None)}
-N_WINDOWS = 50
+N_WINDOWS = {"paper": 50, "confirm": 30}
+# JH weights of the size of J, so that coordination still binds under the confirm objective
+CONFIRM = {"mode": "confirm", "confirm": {"w_hold": 1.0, "w_reach": 1.0, "w_look": [2.0, 1.0],
+                                         "w_false_alarm": 1.0}}
 
 
-def tiny_window(seed: int):
+def tiny_window(seed: int, mode: str = "paper"):
     """A random tiny window, or None when its starts admit no conflict-free plan at all."""
     rng = np.random.default_rng(seed)
     lx, ly = (int(v) for v in rng.integers(8, 13, 2))
@@ -31,7 +36,7 @@ def tiny_window(seed: int):
     uavs = [{"type": t, "start": list(c), "heading": int(rng.integers(8))}
             for t, c in zip(types, sorted(starts), strict=True)]
     raw = {"kind": "uav_search", "world": {"grid": [lx, ly], "uavs": uavs},
-           "solver": {"horizon": horizon}}
+           "solver": {"horizon": horizon}, "objective": CONFIRM if mode == "confirm" else {}}
     try:
         scenario = api.load(raw)
     except Exception:  # a heading that cannot keep flying inside the grid: draw again
@@ -49,10 +54,10 @@ def tiny_window(seed: int):
     return window
 
 
-def windows(count: int):
+def windows(count: int, mode: str = "paper"):
     out, seed = [], 0
     while len(out) < count:
-        w = tiny_window(seed)
+        w = tiny_window(seed, mode)
         if w is not None:
             out.append(w)
         seed += 1
@@ -87,10 +92,10 @@ def assert_feasible(window, plan) -> None:
                             and tracks[j][t] == tracks[i][t - 1]), f"UAVs {i}, {j} swap"
 
 
-@pytest.fixture(scope="module")
-def solved():
+@pytest.fixture(scope="module", params=["paper", "confirm"])
+def solved(request):
     out = []
-    for w in windows(N_WINDOWS):
+    for w in windows(N_WINDOWS[request.param], request.param):
         oracle = make_solver("enumerate").plan(w)
         out.append((w, oracle, {key: make_solver(name, options, time_limit=10.0).plan(w)
                                 for key, (name, options) in SOLVERS.items()}))
@@ -109,6 +114,9 @@ def test_windows_bind(solved):
         binding += overlap or decisions["greedy"].objective < oracle.objective - 1e-9
     assert binding >= len(solved) // 2
     assert sum(d["greedy"].objective < o.objective - 1e-9 for _, o, d in solved) >= 3
+    if solved[0][0].mode == "confirm":  # JH must shape the choice, not sit at zero
+        with_term = sum(any(np.ptp(g) > 0 for g in w.cue_gain) for w, _, _ in solved)
+        assert with_term >= len(solved) // 2
 
 
 @pytest.mark.parametrize("key", ["milp", "milp-cpsat"])

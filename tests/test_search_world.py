@@ -17,7 +17,7 @@ def test_target_under_optical_uav_is_captured_within_a_few_steps(small_search):
         world = stationary_world(
             small_search, seed, world__grid=[7, 7], world__targets={"count": 1,
                                                                    "speed_ratio": 0.0},
-            world__uavs=[{"type": "optical", "start": [3, 3]}])
+            world__uavs=[{"type": "optical", "start": [3, 3]}], world__map__prior=0.5)
         world.target_xy[:] = [3, 3]
         for step in range(1, 6):
             world.t = step
@@ -52,7 +52,7 @@ def test_radar_over_empty_area_false_alarms_at_the_rate_pf_implies(small_search)
     for seed in range(trials):
         world = stationary_world(
             small_search, seed, world__grid=[8, 8], world__targets={"count": 0},
-            world__uavs=[{"type": "radar", "start": [2, 2], "heading": 0}])
+            world__uavs=[{"type": "radar", "start": [2, 2], "heading": 0}], world__map__prior=0.5)
         for step in range(1, n_obs + 1):
             world.t = step
             world.sense_and_update()

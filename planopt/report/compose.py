@@ -133,7 +133,7 @@ def build(suite: Suite, run: SuiteRun, info: RunInfo, out_dir: Path) -> list[Blo
                          " result. uav_search: mean window J is the objective of DESIGN 3.4 at"
                          " each window; robot_assignment: the gap is the first decision's cost"
                          " over the optimal assignment's, minus 1.")]
-    blocks += summary_blocks(suite.scenarios, outcomes)
+    blocks += summary_blocks(suite.scenarios, outcomes, suite.baselines)
     by_group = groups(outcomes)
     first_seed = suite.seeds[0]
     figure_blocks: list[Block] = []

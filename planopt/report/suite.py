@@ -40,6 +40,9 @@ class SolverEntry(_Spec):
     label: str | None = None
     options: dict[str, Any] | None = None
     time_limit: float | None = Field(None, gt=0.0, description="seconds per decision")
+    overrides: dict[str, Any] = Field(
+        default_factory=dict, description="dotted scenario keys for this entry only (e.g."
+                                          " objective.mode), over the scenario's overrides")
 
 
 SolverList = Literal["all"] | list[str | SolverEntry]
@@ -55,6 +58,8 @@ class ScenarioEntry(_Spec):
     solvers: SolverList | None = None
     exclude: list[str] = Field(default_factory=list, description="names dropped from `all`")
     seeds: Annotated[int, Field(ge=1)] | SeedList | None = None
+    baseline: str | None = Field(None, description="solver label the report takes paired"
+                                                   " differences (same seeds) against")
 
 
 class TrainingEntry(_Spec):
@@ -114,6 +119,7 @@ class Suite:
     runs: tuple[RunSpec, ...]       # in suite order: scenario, solver, seed
     scenarios: tuple[str, ...]      # scenario labels, in suite order
     training: tuple[TrainingLogs, ...]
+    baselines: tuple[tuple[str, str], ...] = ()  # (scenario label, baseline solver label)
 
 
 def _seed_list(value: int | list[int]) -> list[int]:
@@ -229,6 +235,7 @@ def parse_suite(raw: Any, path: str | Path) -> Suite:
 def _expand(spec: SuiteSpec, base: Path, source: str) -> Suite:
     runs: list[RunSpec] = []
     labels: list[str] = []
+    baselines: list[tuple[str, str]] = []
     seeds_used: set[int] = set()
     for i, entry in enumerate(spec.scenarios):
         field = f"scenarios[{i}]"
@@ -247,7 +254,7 @@ def _expand(spec: SuiteSpec, base: Path, source: str) -> Suite:
         label = entry.label
         for j, solver in enumerate(solvers):
             sfield = f"{field}.solvers[{j}]" if listed != "all" else f"{field}.solvers"
-            overrides = {**entry.overrides,
+            overrides = {**entry.overrides, **solver.overrides,
                          **_run_overrides(solver, raw.get("solver") or {}, kind, sfield)}
             try:
                 scenario = parse_scenario(raw, source=origin, overrides=overrides)
@@ -274,11 +281,16 @@ def _expand(spec: SuiteSpec, base: Path, source: str) -> Suite:
             raise InputError(f"scenario label {label!r} appears twice; give a `label`",
                              field=f"{field}.label")
         labels.append(label)
+        if entry.baseline is not None:
+            if entry.baseline not in solver_labels:
+                raise InputError(f"no solver labelled {entry.baseline!r} in this scenario;"
+                                 f" labels: {', '.join(solver_labels)}", field=f"{field}.baseline")
+            baselines.append((label, entry.baseline))
     training = tuple(_training(t, base, f"training[{k}]") for k, t in enumerate(spec.training))
     return Suite(name=spec.name, title=spec.title or f"planopt report: {spec.name}",
                  description=spec.description or "", path=source,
                  seeds=tuple(sorted(seeds_used)), runs=tuple(runs), scenarios=tuple(labels),
-                 training=training)
+                 training=training, baselines=tuple(baselines))
 
 
 def _training(entry: TrainingEntry, base: Path, field: str) -> TrainingLogs:

@@ -141,27 +141,67 @@ def _ok(group: list[Outcome]) -> list[Outcome]:
     return [o for o in group if o.record is not None]
 
 
+def _missed(group: list[Outcome]) -> str:
+    """Mean missed targets: never seen / radar only / optical, unconfirmed."""
+    parts = []
+    for key in ("never_seen", "radar_only", "optical_unconfirmed"):
+        values = [o.record.result["metrics"].get("missed", {}).get(key) for o in group]
+        values = [v for v in values if v is not None]
+        parts.append(f"{np.mean(values):.2f}" if values else "–")
+    return " / ".join(parts)
+
+
 def search_table(label: str, by_solver: dict[str, list[Outcome]]) -> Table:
     rows = []
     for solver, group in by_solver.items():
         ok = _ok(group)
         if not ok:
-            rows.append((solver, "–", f"0 of {len(group)}") + ("failed",) * 7)
+            rows.append((solver, "–", f"0 of {len(group)}") + ("failed",) * 9)
             continue
         targets = ok[0].record.result["metrics"]["targets"]
         rows.append((solver, ok[0].record.result["solver"]["kind"], str(len(ok)),
                      fmt(*_metric(ok, "targets_captured")) + f" / {targets}",
                      fmt(*_metric(ok, "false_alarms")),
+                     fmt(*_metric(ok, "false_share", 100.0), spec="{:.0f}"),
+                     _missed(ok),
                      fmt(*_metric(ok, "coverage", 100.0), spec="{:.1f}"),
                      fmt(*_metric(ok, "mean_time_to_capture"), spec="{:.1f}"),
                      fmt(*_metric(ok, "mean_objective"), spec="{:.3f}"),
                      fmt(*_metric(ok, "mean_gap", 100.0), spec="{:.3f}"),
                      _decision_ms(ok)))
     return Table(header=("solver", "kind", "seeds", "targets captured", "false alarms",
+                         "false share %", "missed: never / radar / optical",
                          "coverage %", "time to capture", "mean window J", "mean gap %",
                          "decision ms (median / max)"),
                  rows=tuple(rows),
-                 caption=f"{label}: mean ± 95 % CI over seeds")
+                 caption=f"{label}: mean ± 95 % CI over seeds; false share = false alarms /"
+                         " declarations (runs with a declaration); time to capture over"
+                         " captured targets")
+
+
+def paired_table(label: str, by_solver: dict[str, list[Outcome]], baseline: str,
+                 metrics=(("targets_captured", "captured"), ("false_alarms", "false alarms"))
+                 ) -> Table:
+    """Each solver minus ``baseline`` on the seeds both ran: mean ± 95 % CI of the paired
+    differences (a CI that excludes 0 is a difference the seeds support)."""
+    def by_seed(group, name):
+        return {o.spec.seed: o.record.result["metrics"][name] for o in _ok(group)}
+
+    rows = []
+    for solver, group in by_solver.items():
+        if solver == baseline:
+            continue
+        cells: list[str] = [solver]
+        seeds = 0
+        for name, _ in metrics:
+            mine, theirs = by_seed(group, name), by_seed(by_solver[baseline], name)
+            common = sorted(set(mine) & set(theirs))
+            seeds = len(common)
+            cells.append(fmt(*mean_ci([mine[s] - theirs[s] for s in common])))
+        rows.append((cells[0], str(seeds), *cells[1:]))
+    return Table(header=("solver", "seeds", *(f"{title} − {baseline}" for _, title in metrics)),
+                 rows=tuple(rows),
+                 caption=f"{label}: paired differences against {baseline}, mean ± 95 % CI")
 
 
 def assign_table(label: str, by_solver: dict[str, list[Outcome]]) -> Table:
@@ -218,8 +258,11 @@ def window_table(outcomes: list[Outcome]) -> Table | None:
                  caption="every decision window of every seed; gap = |bound - J| / |bound|")
 
 
-def summary_blocks(scenarios: tuple[str, ...], outcomes: list[Outcome]) -> list[Block]:
-    """One summary table per scenario, under a heading naming it."""
+def summary_blocks(scenarios: tuple[str, ...], outcomes: list[Outcome],
+                   baselines: tuple[tuple[str, str], ...] = ()) -> list[Block]:
+    """One summary table per scenario, under a heading naming it (and the paired differences
+    against the scenario's baseline solver, where the suite names one)."""
+    baseline_of = dict(baselines)
     by_group = groups(outcomes)
     blocks: list[Block] = []
     for label in scenarios:
@@ -237,4 +280,6 @@ def summary_blocks(scenarios: tuple[str, ...], outcomes: list[Outcome]) -> list[
                     f" {spec['world']['steps']} steps per seed")
             table = assign_table(label, by_solver)
         blocks += [Heading(3, f"{label}"), Paragraph(what), table]
+        if label in baseline_of:
+            blocks.append(paired_table(label, by_solver, baseline_of[label]))
     return blocks

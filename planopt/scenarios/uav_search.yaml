@@ -1,4 +1,8 @@
-# The README default: 8 heterogeneous UAVs search a 50x50 gray area for 8 moving targets.
+# The README default: 8 heterogeneous UAVs search a 50x50 area for 8 moving targets, with a
+# calibrated prior (targets / cells), planning on the cue-and-confirm objective: suspects are
+# handed to the optical UAVs (an assignment problem), which hold them in view to confirm.
+# The paper's planner on its own J: --set objective.mode=paper --set objective.w_potential=5
+# --set solver.belief=world (as in scenarios/suites/search.yaml).
 kind: uav_search
 name: default
 seed: 0
@@ -12,9 +16,20 @@ world:
     optical: {footprint_radius: 1, p_detect: 0.95, p_false: 0.02, weights: [1.5, 0.3, 0.5]}
   uavs: {radar: 4, optical: 4}   # spread along the bottom edge, facing north
   map:
-    prior: 0.5                   # no prior intelligence
+    prior: calibrated            # = targets / cells; the paper's gray area: uav_search_gray.yaml
     confirm: 0.95
     tau: 0.95
     pheromone: {grow: 0.02, deposit: 0.5, diffusion: 0.1}
-objective: {w_value: 1.0, w_potential: 5.0, w_coordination: 1.0, swarm_weights: [1.0, 1.0, 0.5]}
-solver: {name: greedy, horizon: 4, time_limit: 2.0, options: {}}
+objective:
+  mode: confirm                  # paper: J as in IM-CSPH; confirm: J + the cue-and-confirm term
+  w_value: 1.0
+  w_potential: 1.0               # the paper's 5 pulls optical UAVs away from their suspects
+  w_coordination: 1.0
+  swarm_weights: [1.0, 1.0, 0.5]
+  confirm:                       # tuned on seeds 30-89 (README: cue and confirm)
+    w_hold: 1000.0
+    w_reach: 300.0
+    w_look: [2000.0, 200.0]
+    suspect_factor: 10.0
+    w_false_alarm: 1000.0        # matters only where one false positive would declare
+solver: {name: greedy, horizon: 4, time_limit: 2.0, belief: calibrated, options: {}}

@@ -11,6 +11,7 @@ from planopt.errors import InputError
 from planopt.progress import NULL_TRACKER, Tracker, track
 from planopt.results import RunResult, decision_timing, timing_rows
 from planopt.scenario import UavSearchScenario, scenario_dict
+from planopt.search.belief import PlanningBelief
 from planopt.search.conflicts import NoJointPlan, plan_conflicts
 from planopt.search.params import SearchParams
 from planopt.search.window import Window, build_window
@@ -23,11 +24,45 @@ def make_search_solver(scenario: UavSearchScenario) -> Solver:
                        time_limit=scenario.solver.time_limit, seed=scenario.seed)
 
 
-def window_at(world: World, scenario: UavSearchScenario) -> Window:
-    """The decision window for the world's current state."""
+def window_at(world: World, scenario: UavSearchScenario,
+              belief: PlanningBelief | None = None) -> Window:
+    """The decision window for the world's current state (planning on ``belief`` if given)."""
     return build_window(world.params, world.infomap, world.uav_xy, world.uav_heading,
                         step=world.t, horizon=scenario.solver.horizon,
-                        time_limit=scenario.solver.time_limit, seed=scenario.seed)
+                        time_limit=scenario.solver.time_limit, seed=scenario.seed,
+                        belief=None if belief is None else belief.p)
+
+
+def make_belief(params: SearchParams) -> PlanningBelief | None:
+    """The planner's own calibrated map, or None to plan on the world's."""
+    return PlanningBelief(params) if params.belief == "calibrated" else None
+
+
+def plan_step(solver: Solver, window: Window, world: World, kind: str):
+    """The solver's decision on ``window``. Only a ``reference`` solver (the oracle) is told
+    the hidden state (the live targets' cells); every other solver sees the window alone."""
+    if kind == "reference":
+        solver.observe_truth(world.target_xy[world.target_alive].copy())
+    return solver.plan(window)
+
+
+def miss_diagnosis(world: World) -> dict[str, int]:
+    """Targets not captured, by what saw them: never in a footprint, only in footprints of the
+    less decisive sensors (radar), or in one of the most decisive (optical: highest
+    P_D / P_F) without being confirmed."""
+    missed = world.target_alive
+    confirming = np.zeros(len(world.params.type_names), dtype=bool)
+    confirming[list(world.params.decisive_types)] = True
+    seen_any = world.seen_by.any(axis=1)
+    seen_confirming = world.seen_by[:, confirming].any(axis=1)
+    return {"never_seen": int((missed & ~seen_any).sum()),
+            "radar_only": int((missed & seen_any & ~seen_confirming).sum()),
+            "optical_unconfirmed": int((missed & seen_confirming).sum())}
+
+
+def capture_curve(capture_steps: list[int], steps: int) -> list[int]:
+    """Targets captured by each step 0..steps (steps + 1 counts)."""
+    return np.searchsorted(np.sort(capture_steps), np.arange(steps + 1), side="right").tolist()
 
 
 def run_episode(scenario: UavSearchScenario, solver: Solver | None = None,
@@ -38,13 +73,15 @@ def run_episode(scenario: UavSearchScenario, solver: Solver | None = None,
     params = SearchParams.from_scenario(scenario)
     solver = solver or make_search_solver(scenario)
     world = World(params, scenario.seed)
+    belief = make_belief(params)
+    kind = solver_info(solver.name, "uav_search").kind
     trajectory = [world.uav_xy.copy()]
     decisions = []
     initial_targets = world.target_xy.copy()
     for _ in range(scenario.steps):
-        window = window_at(world, scenario)
+        window = window_at(world, scenario, belief)
         try:
-            decision = solver.plan(window)
+            decision = plan_step(solver, window, world, kind)
         except NoJointPlan as exc:
             if world.t > 0:
                 raise
@@ -58,21 +95,27 @@ def run_episode(scenario: UavSearchScenario, solver: Solver | None = None,
             raise RuntimeError(f"solver {solver.name} returned a plan with conflicts at step"
                                f" {world.t}: {conflicts[:3]}")
         decisions.append(decision.to_json(world.t))
-        world.step(np.array([cells[0] for cells in decision.plan]))
+        seen = world.step(np.array([cells[0] for cells in decision.plan]))
+        if belief is not None:
+            belief.update(seen)
         trajectory.append(world.uav_xy.copy())
         tracker.advance(1, f"captured {len(world.events.captures)}"
                            f" false alarms {len(world.events.false_alarms)}")
     total_s = time.perf_counter() - started
-    info = solver_info(solver.name)
+    info = solver_info(solver.name, "uav_search")
     captures = world.events.captures
     gaps = [d["gap"] for d in decisions if d["gap"] is not None]
+    declared = len(captures) + len(world.events.false_alarms)
     metrics = {
         "targets_captured": len(captures),
         "targets": params.target_count,
         "false_alarms": len(world.events.false_alarms),
+        "false_share": len(world.events.false_alarms) / declared if declared else None,
         "coverage": float(world.observed_ever.mean()),
         "capture_steps": [c[0] for c in captures],
+        "capture_curve": capture_curve([c[0] for c in captures], scenario.steps),
         "mean_time_to_capture": float(np.mean([c[0] for c in captures])) if captures else None,
+        "missed": miss_diagnosis(world),
         "mean_objective": float(np.mean([d["objective"] for d in decisions])),
         "mean_gap": float(np.mean(gaps)) if gaps else None,
     }
@@ -97,8 +140,14 @@ def run_scenario(scenario: UavSearchScenario, quiet: bool = False) -> RunResult:
 
 def summary_rows(result: RunResult) -> list[tuple[str, str]]:
     m = result.metrics
+    missed = m.get("missed") or {}
+    share = m.get("false_share")
     rows = [("targets captured", f"{m['targets_captured']} / {m['targets']}"),
-            ("false alarms", str(m["false_alarms"])),
+            ("false alarms", str(m["false_alarms"])
+             + ("" if share is None else f" ({100 * share:.0f} % of declarations)")),
+            ("missed: never seen / radar only / optical, unconfirmed",
+             f"{missed.get('never_seen', '-')} / {missed.get('radar_only', '-')} /"
+             f" {missed.get('optical_unconfirmed', '-')}"),
             ("coverage (cells ever observed)", f"{100 * m['coverage']:.1f} %"),
             ("mean time to capture (steps)",
              "-" if m["mean_time_to_capture"] is None else f"{m['mean_time_to_capture']:.1f}"),

@@ -27,6 +27,15 @@ def heading_changes(max_turn_deg: int) -> tuple[int, ...]:
     return tuple(sorted({d if d != -4 else 4 for d in range(-m, m + 1)}))
 
 
+def zero_pad(values: np.ndarray, width: int) -> np.ndarray:
+    """``values`` (Ly, Lx) inside a border of ``width`` zeros (np.pad's constant mode, without
+    its per-call overhead, which dominates on the small maps planners work on)."""
+    ly, lx = values.shape
+    out = np.zeros((ly + 2 * width, lx + 2 * width), dtype=np.result_type(values, float))
+    out[width:width + ly, width:width + lx] = values
+    return out
+
+
 def spread(values: np.ndarray) -> np.ndarray:
     """M v: each cell sends 1/8 of its value to each of its 8 neighbour slots; a slot outside
     the grid keeps it in the cell. M is symmetric and doubly stochastic, so it keeps the
@@ -35,7 +44,7 @@ def spread(values: np.ndarray) -> np.ndarray:
     """
     # Each neighbour sends 1/8 in: the 3x3 box sum (separable, zero outside) minus the
     # cell itself; blocked moves stay home.
-    padded = np.pad(values, 1)
+    padded = zero_pad(values, 1)
     rows = padded[:, :-2] + padded[:, 1:-1] + padded[:, 2:]
     box = rows[:-2] + rows[1:-1] + rows[2:]
     kept = (8 - neighbour_count(values.shape)) * values

@@ -1,9 +1,10 @@
-"""The one evaluator of the search window objective (DESIGN 3.4); every solver is judged by it.
+"""The one evaluator of the search window objective; every solver is judged by it.
 
-J = wV JV + wE JE + wC JC with
+J = wV JV + wE JE + wC JC (+ JH in objective mode ``confirm``) with
   JV = sum_i sum_{c in Cells_i} V_i(c)                     V_i = w1 p + w2 chi + w3 s (eq. 4, 5)
   JE = sum_i (mean_{A_i^N} Vp - mean_{A_i^F} Vp)            Vp = chi + s           (eq. 6)
   JC = sum_{c in union_i Cells_i} V_swarm(c)                                       (eq. 7)
+  JH = sum_i cue_gain_i(path_i)      the cue-and-confirm term, weights included (search.cue)
 Cells_i is the union of UAV i's footprints over steps 1..H, each cell counted once.
 """
 
@@ -22,6 +23,7 @@ class ObjectiveTerms:
     potential: float      # JE
     coordination: float   # JC
     total: float          # J
+    confirm: float = 0.0  # JH (0 in objective mode paper)
 
 
 def value_map(p: np.ndarray, chi: np.ndarray, s: np.ndarray, weights) -> np.ndarray:
@@ -66,6 +68,7 @@ def evaluate(window, choice) -> ObjectiveTerms:
     """J of a joint plan: ``choice[i]`` is the index of UAV i's path in ``window.paths[i]``."""
     jv = 0.0
     je = 0.0
+    jh = 0.0
     union = np.zeros(window.n_cells, dtype=bool)
     for i, k in enumerate(choice):
         cov = window.covered[i][k]
@@ -74,6 +77,7 @@ def evaluate(window, choice) -> ObjectiveTerms:
         end = window.paths_xy[i][k, -1]
         je += float(path_potentials(window.start_xy[i], end, window.potential, window.shape)[0])
         union[cov] = True
+        jh += float(window.cue_gain[i][k])
     jc = float(window.swarm_value[union].sum())
-    total = window.w_value * jv + window.w_potential * je + window.w_coordination * jc
-    return ObjectiveTerms(jv, je, jc, total)
+    total = window.w_value * jv + window.w_potential * je + window.w_coordination * jc + jh
+    return ObjectiveTerms(jv, je, jc, total, jh)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planopt.scenario import UavSearchScenario
+from planopt.scenario import ConfirmSpec, UavSearchScenario
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,6 +39,11 @@ class SearchParams:
     w_potential: float
     w_coordination: float
     swarm_weights: np.ndarray              # (3,)
+    mode: str = "paper"                    # objective mode: paper | confirm
+    confirm_spec: ConfirmSpec = ConfirmSpec()
+    confirmer_types: tuple[int, ...] = ()  # type indices that take hand-offs
+    decisive_types: tuple[int, ...] = ()   # type indices of the highest odds ratio P_D / P_F
+    belief: str = "world"                  # the planner's map: world | calibrated
 
     @property
     def n_uavs(self) -> int:
@@ -48,6 +53,11 @@ class SearchParams:
     def n_cells(self) -> int:
         return self.shape[0] * self.shape[1]
 
+    @property
+    def calibrated_prior(self) -> float:
+        """Targets per cell: the prior under which p means what it says."""
+        return min(1.0, self.target_count / self.n_cells)
+
     @classmethod
     def from_scenario(cls, scenario: UavSearchScenario) -> SearchParams:
         world = scenario.world
@@ -56,8 +66,16 @@ class SearchParams:
         types = [world.uav_types[n] for n in names]
         uavs = world.uav_list()
         prior = world.map.prior
+        if prior == "calibrated":
+            prior = min(1.0, world.targets.count / (lx * ly))
         prior_map = (np.array(prior, dtype=float) if isinstance(prior, list)
                      else np.full((ly, lx), float(prior)))
+        confirm = scenario.objective.confirm
+        # the most decisive sensors ("optical"): the highest odds ratio of a detection
+        ratio = np.array([t.p_detect / max(t.p_false, 1e-12) for t in types])
+        decisive = tuple(int(k) for k in np.flatnonzero(ratio >= ratio.max() * (1 - 1e-9)))
+        confirmers = (decisive if confirm.confirmers is None
+                      else tuple(names.index(n) for n in confirm.confirmers))
         start_xy = np.array([u.start for u in uavs], dtype=int).reshape(-1, 2)
         headings = np.array([u.heading for u in uavs], dtype=int)
         return cls(
@@ -74,4 +92,7 @@ class SearchParams:
             diffusion=world.map.pheromone.diffusion,
             w_value=scenario.objective.w_value, w_potential=scenario.objective.w_potential,
             w_coordination=scenario.objective.w_coordination,
-            swarm_weights=np.array(scenario.objective.swarm_weights, dtype=float))
+            swarm_weights=np.array(scenario.objective.swarm_weights, dtype=float),
+            mode=scenario.objective.mode, confirm_spec=confirm, confirmer_types=confirmers,
+            decisive_types=decisive,
+            belief=scenario.solver.belief)

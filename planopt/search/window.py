@@ -1,5 +1,9 @@
 """The planning window: a snapshot of the maps and UAV states plus every UAV's feasible
-paths with their precomputed gains (DESIGN 3.4). Solvers read a Window, return a Decision."""
+paths with their precomputed gains. Solvers read a Window, return a Decision.
+
+The window holds only what the planner may know: the planning belief, the world's
+(declaration) map, the maps chi and s, and the UAVs' states; never the targets or the
+sensor draws."""
 
 from __future__ import annotations
 
@@ -8,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planopt.search import objective
+from planopt.search import cue, objective
 from planopt.search.infomap import InfoMap
 from planopt.search.params import SearchParams
 from planopt.search.paths import covered_cells, feasible_paths
@@ -21,8 +25,13 @@ class Window:
 
     Flat cell index is y*Lx + x. ``covered[i][k]`` lists (padded with -1) the distinct cells
     path k of UAV i observes over steps 1..H; ``value_gain[i][k]`` is its JV term and
-    ``potential_gain[i][k]`` its JE term, both as the evaluator computes them.
+    ``potential_gain[i][k]`` its JE term, both as the evaluator computes them;
+    ``cue_gain[i][k]`` its JH term (zeros in objective mode ``paper``).
     """
+
+    def __post_init__(self):
+        if not self.cue_gain:
+            object.__setattr__(self, "cue_gain", tuple(np.zeros(len(p)) for p in self.paths))
 
     step: int
     horizon: int
@@ -52,6 +61,10 @@ class Window:
     covered: tuple[np.ndarray, ...]      # (K_i, C_i)
     value_gain: tuple[np.ndarray, ...]   # (K_i,)
     potential_gain: tuple[np.ndarray, ...]  # (K_i,)
+    speed_ratio: float = 0.0                # q, the targets' chance to move per step
+    cue_gain: tuple[np.ndarray, ...] = ()   # (K_i,) JH per path, weights included
+    mode: str = "paper"                     # objective mode: paper | confirm
+    handoff: dict | None = None             # the hand-off assignment (mode confirm)
 
     @property
     def n_uavs(self) -> int:
@@ -69,8 +82,9 @@ class Window:
         return [len(p) for p in self.paths]
 
     def own_gain(self, i: int) -> np.ndarray:
-        """Per-path terms of UAV i that do not depend on the others: wV JV_i + wE JE_i."""
-        return self.w_value * self.value_gain[i] + self.w_potential * self.potential_gain[i]
+        """Per-path terms of UAV i that do not depend on the others: wV JV_i + wE JE_i + JH_i."""
+        return (self.w_value * self.value_gain[i] + self.w_potential * self.potential_gain[i]
+                + self.cue_gain[i])
 
     def evaluate(self, choice) -> objective.ObjectiveTerms:
         return objective.evaluate(self, choice)
@@ -92,6 +106,8 @@ class Window:
                  info: dict | None = None) -> Decision:
         """A Decision whose objective is the evaluator's J of ``choice``."""
         value = self.evaluate(choice).total
+        if self.handoff is not None:
+            info = {**(info or {}), "handoff": self.handoff}
         return Decision(sense="max", objective=value, status=status,
                         plan=self.plan_cells(choice), bound=bound,
                         gap=relative_gap(value, bound), solve_s=time.perf_counter() - started,
@@ -100,10 +116,14 @@ class Window:
 
 def build_window(params: SearchParams, infomap: InfoMap, uav_xy: np.ndarray,
                  uav_heading: np.ndarray, *, step: int, horizon: int, time_limit: float,
-                 seed: int = 0) -> Window:
-    """Snapshot the maps and enumerate every UAV's feasible paths with their gains."""
+                 seed: int = 0, belief: np.ndarray | None = None) -> Window:
+    """Snapshot the maps and enumerate every UAV's feasible paths with their gains.
+
+    ``belief`` (Ly, Lx) is the planner's own map of p (``solver.belief: calibrated``); None
+    plans on the world's map."""
     shape = params.shape
-    p, chi, s = infomap.p.ravel().copy(), infomap.chi.ravel().copy(), infomap.s.ravel().copy()
+    planning_p = infomap.p if belief is None else belief
+    p, chi, s = planning_p.ravel().copy(), infomap.chi.ravel().copy(), infomap.s.ravel().copy()
     type_values = np.stack([objective.value_map(p, chi, s, w) for w in params.value_weights])
     swarm_value = objective.value_map(p, chi, s, params.swarm_weights)
     potential = chi + s
@@ -119,6 +139,11 @@ def build_window(params: SearchParams, infomap: InfoMap, uav_xy: np.ndarray,
         covered.append(cov)
         value_gain.append(objective.path_values(cov, type_values[params.uav_type[i]]))
         potential_gain.append(objective.path_potentials(xy, cells[:, -1], potential, shape))
+    cue_gain, handoff = (), None
+    if params.mode == "confirm":
+        cue_gain, handoff = confirm_gains(params, infomap.p, planning_p, uav_xy, uav_heading,
+                                          radius, paths_xy, headings, covered,
+                                          calibrated=belief is not None)
     return Window(
         step=step, horizon=horizon, shape=shape, max_turn_deg=params.max_turn_deg,
         time_limit=time_limit, seed=seed, uav_type=params.uav_type.copy(), radius=radius,
@@ -129,4 +154,35 @@ def build_window(params: SearchParams, infomap: InfoMap, uav_xy: np.ndarray,
         w_coordination=params.w_coordination, type_values=type_values,
         swarm_value=swarm_value, potential=potential, paths_xy=tuple(paths_xy),
         paths=tuple(paths), headings=tuple(headings), covered=tuple(covered),
-        value_gain=tuple(value_gain), potential_gain=tuple(potential_gain))
+        value_gain=tuple(value_gain), potential_gain=tuple(potential_gain),
+        speed_ratio=params.speed_ratio, cue_gain=tuple(cue_gain), mode=params.mode,
+        handoff=handoff)
+
+
+def confirm_gains(params: SearchParams, world_p: np.ndarray, belief: np.ndarray,
+                  uav_xy: np.ndarray, uav_heading: np.ndarray, radius: np.ndarray,
+                  paths_xy, headings, covered, *, calibrated: bool):
+    """JH per path of every UAV (see ``search.cue``) and the hand-off's JSON record."""
+    spec = params.confirm_spec
+    prior = np.full(params.shape, params.calibrated_prior) if calibrated else params.prior
+    suspects = cue.find_suspects(belief, prior, spec.suspect_factor, spec.suspect_radius,
+                                 spec.max_suspects)
+    eligible = np.isin(params.uav_type, params.confirmer_types)
+    handoff = cue.plan_handoff(suspects, np.asarray(uav_xy), np.asarray(uav_heading), radius,
+                               eligible, params.max_turn_deg, spec)
+    gains = cue.hold_gains(handoff, tuple(paths_xy), tuple(h[:, -1] for h in headings), radius,
+                           params.speed_ratio, params.max_turn_deg, spec)
+    # per sensor type, one map of what each look is worth: the belief's excess over the prior
+    # (it draws UAVs to what they may confirm) less the charge for risky looks
+    excess = np.maximum(belief - prior, 0.0).ravel()
+    confirming = np.isin(np.arange(len(params.type_names)), params.confirmer_types)
+    look_maps = []
+    for t in range(len(params.type_names)):
+        look = (spec.w_look[0] if confirming[t] else spec.w_look[1]) * excess
+        if spec.w_false_alarm > 0:
+            look = look - spec.w_false_alarm * cue.declare_risk(
+                world_p, belief, params.p_detect[t], params.p_false[t], params.confirm)
+        look_maps.append(look if look.any() else None)
+    gains = [g if look_maps[t] is None else g + objective.path_values(covered[i], look_maps[t])
+             for i, (g, t) in enumerate(zip(gains, params.uav_type, strict=True))]
+    return gains, handoff.info

@@ -34,6 +34,18 @@ class Events:
     false_alarms: list[tuple[int, int, int]] = field(default_factory=list)
 
 
+@dataclass(frozen=True, eq=False)
+class Observation:
+    """One step's looks, one entry per (UAV, in-grid footprint cell): flat cells, detections,
+    the observing sensor's P_D and P_F; ``declared`` (Ly, Lx) the cells declared after it."""
+
+    cells: np.ndarray
+    hits: np.ndarray
+    p_detect: np.ndarray
+    p_false: np.ndarray
+    declared: np.ndarray
+
+
 class World:
     """Mutable episode state. ``uav_xy`` (n, 2), ``uav_heading`` (n,), ``target_xy`` (k, 2)."""
 
@@ -55,6 +67,8 @@ class World:
         self._footprints = (
             np.repeat(np.arange(params.n_uavs), (2 * radii + 1) ** 2),
             np.concatenate([footprint_offsets(int(r)) for r in radii]).reshape(-1, 2))
+        # seen_by[k, T]: target k was ever inside a footprint of a UAV of type T (diagnosis)
+        self.seen_by = np.zeros((params.target_count, len(params.type_names)), dtype=bool)
         self.t = 0
         self.events = Events()
 
@@ -100,9 +114,22 @@ class World:
         sensor = prm.uav_type[owner[inside]]
         pd, pf = prm.p_detect[sensor], prm.p_false[sensor]
         hits = draws[inside] < np.where(occupied[flat], pd, pf)
+        self._record_views()
         return flat, hits, pd, pf
 
-    def sense_and_update(self) -> None:
+    def _record_views(self) -> None:
+        """Mark which sensor types have each live target in a footprint now."""
+        prm = self.params
+        alive = np.flatnonzero(self.target_alive)
+        if not len(alive):
+            return
+        gap = np.abs(self.target_xy[alive, None, :] - self.uav_xy[None, :, :]).max(axis=2)
+        inside = gap <= prm.radius[prm.uav_type][None, :]          # (alive, n)
+        for t in range(len(prm.type_names)):
+            self.seen_by[alive, t] |= inside[:, prm.uav_type == t].any(axis=1)
+
+    def sense_and_update(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Observe and update the map; returns the observation (see ``observe``)."""
         prm = self.params
         cells, hits, pd, pf = self.observe()
         m = self.infomap
@@ -115,14 +142,15 @@ class World:
         m.s = update_pheromone(m.s, observed.reshape(prm.shape), detected.reshape(prm.shape),
                                prm.grow, prm.deposit, prm.diffusion)
         self.observed_ever |= observed.reshape(prm.shape)
+        return cells, hits, pd, pf
 
-    def confirm(self) -> None:
+    def confirm(self) -> np.ndarray:
         """Declare cells with p >= p_confirm: capture the targets there, or count a false
-        alarm; reset the cell to its prior either way."""
+        alarm; reset the cell to its prior either way. Returns the declared cells (Ly, Lx)."""
         prm = self.params
         declared = self.infomap.p >= prm.confirm
         if not declared.any():
-            return
+            return declared
         ys, xs = np.nonzero(declared)
         alive_idx = np.flatnonzero(self.target_alive)
         tx, ty = self.target_xy[alive_idx, 0], self.target_xy[alive_idx, 1]
@@ -137,12 +165,15 @@ class World:
             if not has_target[y, x]:
                 self.events.false_alarms.append((self.t, int(x), int(y)))
         self.infomap.p[declared] = prm.prior[declared]
+        return declared
 
-    def step(self, next_xy: np.ndarray) -> None:
-        """Advance one step: move UAVs, move targets, compensate, sense, confirm."""
+    def step(self, next_xy: np.ndarray) -> Observation:
+        """Advance one step: move UAVs, move targets, compensate, sense, confirm. Returns
+        what the UAVs observed and which cells were declared (all a planner may learn)."""
         self.t += 1
         self.move_uavs(next_xy)
         self.move_targets()
         self.infomap.p = compensate(self.infomap.p, self.params.speed_ratio)
-        self.sense_and_update()
-        self.confirm()
+        cells, hits, pd, pf = self.sense_and_update()
+        declared = self.confirm()
+        return Observation(cells, hits, pd, pf, declared)
