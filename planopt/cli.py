@@ -30,8 +30,10 @@ def model_module(kind: str):
 def _overrides(args: argparse.Namespace):
     """CLI flags override the file; ``--steps`` means each model's own episode length."""
 
+    pairs = _set_pairs(getattr(args, "set", None) or [])
+
     def for_kind(kind: str) -> dict:
-        out = {}
+        out = dict(pairs)
         if args.solver is not None:
             out["solver.name"] = args.solver
         if args.seed is not None:
@@ -43,6 +45,24 @@ def _overrides(args: argparse.Namespace):
         return out
 
     return for_kind
+
+
+def _set_pairs(items: list[str]) -> dict:
+    """``--set KEY=VALUE`` flags as dotted overrides, each VALUE read as YAML (so ``5``,
+    ``paper``, ``[1, 2]`` are a number, a word, a list)."""
+    import yaml
+
+    out = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        if not eq or not key.strip():
+            raise InputError(f"{item!r} is not KEY=VALUE (e.g. objective.mode=paper)",
+                             field="--set")
+        try:
+            out[key.strip()] = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise InputError(f"{item!r}: the value is not valid YAML", field="--set") from None
+    return out
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
@@ -167,6 +187,9 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--steps", type=int, help="episode length; 1 solves only the first"
                        " decision window")
     solve.add_argument("--time-limit", type=float, help="seconds per decision")
+    solve.add_argument("--set", action="append", metavar="KEY=VALUE",
+                       help="override a scenario field by its dotted path, e.g. --set"
+                            " objective.mode=paper (repeatable; VALUE is YAML)")
     solve.add_argument("--out", help="write the result JSON here (atomically)")
     solve.add_argument("--plot", help="draw the run into this PNG")
     solve.add_argument("--force", action="store_true", help="overwrite existing --out/--plot")

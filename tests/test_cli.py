@@ -73,3 +73,21 @@ def test_outputs_get_the_usual_file_mode(tmp_path):
     os.umask(mask)
     assert path.stat().st_mode & 0o777 == 0o666 & ~mask
     assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_set_overrides_fields_and_bad_pairs_exit_2(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    small = str(SCENARIO_DIR / "uav_search_small.yaml")
+    assert main(["solve", small, "--quiet", "--steps", "2", "--set", "objective.mode=confirm",
+                 "--set", "world.map.prior=calibrated", "--set", "objective.confirm.w_look=[1, 2]",
+                 "--out", str(out)]) == 0
+    scenario = json.loads(out.read_text())["scenario"]
+    assert scenario["objective"]["mode"] == "confirm"
+    assert scenario["world"]["map"]["prior"] == "calibrated"
+    assert scenario["objective"]["confirm"]["w_look"] == [1.0, 2.0]
+    for bad, words in ((["--set", "objective.mode"], "--set: "),
+                       (["--set", "objective.mode=best"], "objective.mode: "),
+                       (["--set", "steps=[1"], "--set: ")):
+        assert main(["solve", small, "--quiet", *bad]) == 2
+        err = capsys.readouterr().err
+        assert words in err and "Traceback" not in err

@@ -100,6 +100,11 @@ BAD = [
     ({"seeds": [1, 1], "scenarios": [{"scenario": "uav_search_small"}]}, "(top level)",
      "distinct"),
     ({"scenarios": [{"scenario": "jobshop"}]}, "scenarios[0]", "no solvers for this"),
+    ({"scenarios": [{"scenario": "uav_search_small", "baseline": "sweep"}]},
+     "scenarios[0].baseline", "no solver labelled 'sweep'"),
+    ({"scenarios": [{"scenario": "uav_search_small", "solvers": [
+        {"name": "greedy", "overrides": {"objective.mode": "best"}}]}]},
+     "scenarios[0].objective.mode", "'confirm'"),
     ({"scenarios": [{"scenario": "uav_search_small", "solvers": "all",
                      "exclude": ["hungarian"]}]},
      "scenarios[0].solvers.exclude[0]", "not a uav_search solver"),
@@ -178,3 +183,22 @@ def test_a_failed_run_is_reported_not_cached_and_retried(tmp_path, capsys):
         assert len(list((out / "runs").glob("*.json"))) == 1      # only the run that finished
     md = (out / "report.md").read_text()
     assert "## Failed runs" in md and "max_plans" in md and "Traceback" not in md
+
+
+def test_solver_overrides_and_paired_table(tmp_path):
+    suite = write_suite(tmp_path, {
+        "name": "pair", "seeds": 2,
+        "scenarios": [{"scenario": "uav_search_small", "overrides": {"steps": 8},
+                       "baseline": ["paper", "sweep"],
+                       "solvers": [{"name": "greedy", "label": "paper"},
+                                   {"name": "greedy", "label": "confirm",
+                                    "overrides": {"objective.mode": "confirm"}},
+                                   "sweep"]}]})
+    spec = load_suite(suite)
+    modes = {r.solver_label: r.scenario["objective"]["mode"] for r in spec.runs}
+    assert modes == {"paper": "paper", "confirm": "confirm", "sweep": "paper"}
+    out = tmp_path / "out"
+    assert main(["report", str(suite), "--out", str(out), "--quiet"]) == 0
+    md = (out / "report.md").read_text()
+    assert "paired differences against paper" in md and "paired differences against sweep" in md
+    assert "| confirm | 2 |" in md

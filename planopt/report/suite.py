@@ -58,8 +58,9 @@ class ScenarioEntry(_Spec):
     solvers: SolverList | None = None
     exclude: list[str] = Field(default_factory=list, description="names dropped from `all`")
     seeds: Annotated[int, Field(ge=1)] | SeedList | None = None
-    baseline: str | None = Field(None, description="solver label the report takes paired"
-                                                   " differences (same seeds) against")
+    baseline: str | list[str] | None = Field(
+        None, description="solver label(s) the report takes paired differences (same seeds)"
+                          " against, one table each")
 
 
 class TrainingEntry(_Spec):
@@ -281,11 +282,13 @@ def _expand(spec: SuiteSpec, base: Path, source: str) -> Suite:
             raise InputError(f"scenario label {label!r} appears twice; give a `label`",
                              field=f"{field}.label")
         labels.append(label)
-        if entry.baseline is not None:
-            if entry.baseline not in solver_labels:
-                raise InputError(f"no solver labelled {entry.baseline!r} in this scenario;"
-                                 f" labels: {', '.join(solver_labels)}", field=f"{field}.baseline")
-            baselines.append((label, entry.baseline))
+        named = [entry.baseline] if isinstance(entry.baseline, str) else entry.baseline or []
+        for k, reference in enumerate(named):
+            if reference not in solver_labels:
+                where = f"{field}.baseline" + ("" if isinstance(entry.baseline, str) else f"[{k}]")
+                raise InputError(f"no solver labelled {reference!r} in this scenario; labels:"
+                                 f" {', '.join(solver_labels)}", field=where)
+            baselines.append((label, reference))
     training = tuple(_training(t, base, f"training[{k}]") for k, t in enumerate(spec.training))
     return Suite(name=spec.name, title=spec.title or f"planopt report: {spec.name}",
                  description=spec.description or "", path=source,

@@ -261,8 +261,7 @@ def window_table(outcomes: list[Outcome]) -> Table | None:
 def summary_blocks(scenarios: tuple[str, ...], outcomes: list[Outcome],
                    baselines: tuple[tuple[str, str], ...] = ()) -> list[Block]:
     """One summary table per scenario, under a heading naming it (and the paired differences
-    against the scenario's baseline solver, where the suite names one)."""
-    baseline_of = dict(baselines)
+    against each baseline solver the suite names for the scenario)."""
     by_group = groups(outcomes)
     blocks: list[Block] = []
     for label in scenarios:
@@ -280,6 +279,7 @@ def summary_blocks(scenarios: tuple[str, ...], outcomes: list[Outcome],
                     f" {spec['world']['steps']} steps per seed")
             table = assign_table(label, by_solver)
         blocks += [Heading(3, f"{label}"), Paragraph(what), table]
-        if label in baseline_of:
-            blocks.append(paired_table(label, by_solver, baseline_of[label]))
+        for scenario, baseline in baselines:
+            if scenario == label:
+                blocks.append(paired_table(label, by_solver, baseline))
     return blocks

@@ -41,8 +41,9 @@ class ConflictTracker:
         full = self._with_start(i, paths)
         n = self.window.n_cells
         for t in range(self.window.horizon):
-            if len(self.edges[t]):
-                ok &= ~np.isin(full[:, t] * n + full[:, t + 1], self.edges[t])
+            if len(self.edges[t]):  # a handful of taken moves: broadcasting beats np.isin
+                moves = full[:, t] * n + full[:, t + 1]
+                ok &= ~(moves[:, None] == self.edges[t][None, :]).any(axis=1)
         return ok
 
 

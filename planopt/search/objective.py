@@ -38,17 +38,19 @@ def path_values(covered: np.ndarray, values: np.ndarray) -> np.ndarray:
 
 
 def path_potentials(start_xy, end_xy: np.ndarray, potential: np.ndarray,
-                    shape: tuple[int, int]) -> np.ndarray:
+                    shape: tuple[int, int], zone_sum: np.ndarray | None = None) -> np.ndarray:
     """Paper eq. 6 for one UAV and K candidate end cells.
 
     Zones (3x3 split of the area) other than the start cell's zone whose centre is nearer to
     the end cell than to the start cell form A^N, farther ones A^F (Euclidean distances);
     returns mean Vp over A^N minus mean Vp over A^F, an empty set counting 0. (K,)
+    ``zone_sum`` (9,), the sum of Vp per zone, may be given to save recomputing it per UAV.
     """
     zone, centres, counts = subzones(shape)
     ly, lx = shape
     x0, y0 = int(start_xy[0]), int(start_xy[1])
-    zone_sum = np.bincount(zone, potential.ravel(), minlength=9)
+    if zone_sum is None:
+        zone_sum = np.bincount(zone, potential.ravel(), minlength=9)
     d_start = np.hypot(centres[:, 0] - x0, centres[:, 1] - y0)
     end_xy = np.asarray(end_xy).reshape(-1, 2)
     d_end = np.hypot(centres[None, :, 0] - end_xy[:, :1], centres[None, :, 1] - end_xy[:, 1:])

@@ -15,6 +15,7 @@ import numpy as np
 from planopt.search.grid import HEADINGS, footprint_offsets, heading_changes, viable_states
 
 _FAR = 1 << 30  # padding offset: lands outside any grid
+_FLAT_PAD = -(1 << 40)  # padding of flat offsets (a flat offset itself may be negative)
 
 
 @cache
@@ -74,10 +75,26 @@ def feasible_paths(xy: tuple[int, int], heading: int, horizon: int, max_turn_deg
     return keep, cells[keep], headings[keep]
 
 
+@cache
+def _flat_coverage(heading: int, horizon: int, max_turn_deg: int, radius: int,
+                   lx: int) -> np.ndarray:
+    """``coverage_offsets`` as flat offsets dy * Lx + dx on a grid Lx wide (negative ones
+    included), padding ``_FLAT_PAD``."""
+    off = coverage_offsets(heading, horizon, max_turn_deg, radius)
+    flat = np.where(off[..., 0] == _FAR, _FLAT_PAD, off[..., 1] * lx + off[..., 0])
+    flat.setflags(write=False)
+    return flat
+
+
 def covered_cells(xy: tuple[int, int], heading: int, horizon: int, max_turn_deg: int,
                   radius: int, shape: tuple[int, int], keep: np.ndarray) -> np.ndarray:
     """(K', C) flat indices of the distinct cells each kept path observes, -1 as padding."""
     ly, lx = shape
+    reach = horizon + radius
+    x, y = int(xy[0]), int(xy[1])
+    if reach <= x < lx - reach and reach <= y < ly - reach:  # nothing can leave the grid
+        flat = _flat_coverage(heading, horizon, max_turn_deg, radius, lx)[keep]
+        return np.where(flat != _FLAT_PAD, flat + (y * lx + x), -1)
     pts = coverage_offsets(heading, horizon, max_turn_deg, radius)[keep] + np.asarray(xy)
     inside = (pts[..., 0] >= 0) & (pts[..., 0] < lx) & (pts[..., 1] >= 0) & (pts[..., 1] < ly)
     return np.where(inside, pts[..., 1] * lx + pts[..., 0], -1)

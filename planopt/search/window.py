@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from planopt.search import cue, objective
-from planopt.search.infomap import InfoMap
+from planopt.search.grid import subzones
+from planopt.search.infomap import InfoMap, compensate
 from planopt.search.params import SearchParams
 from planopt.search.paths import covered_cells, feasible_paths
 from planopt.solvers import Decision, relative_gap
@@ -128,6 +129,7 @@ def build_window(params: SearchParams, infomap: InfoMap, uav_xy: np.ndarray,
     swarm_value = objective.value_map(p, chi, s, params.swarm_weights)
     potential = chi + s
     radius = params.radius[params.uav_type]
+    zone_sum = np.bincount(subzones(shape)[0], potential, minlength=9)  # shared by every UAV
     paths_xy, paths, headings, covered, value_gain, potential_gain = [], [], [], [], [], []
     for i in range(params.n_uavs):
         xy, h = (int(uav_xy[i, 0]), int(uav_xy[i, 1])), int(uav_heading[i])
@@ -138,7 +140,8 @@ def build_window(params: SearchParams, infomap: InfoMap, uav_xy: np.ndarray,
         headings.append(heads)
         covered.append(cov)
         value_gain.append(objective.path_values(cov, type_values[params.uav_type[i]]))
-        potential_gain.append(objective.path_potentials(xy, cells[:, -1], potential, shape))
+        potential_gain.append(objective.path_potentials(xy, cells[:, -1], potential, shape,
+                                                        zone_sum))
     cue_gain, handoff = (), None
     if params.mode == "confirm":
         cue_gain, handoff = confirm_gains(params, infomap.p, planning_p, uav_xy, uav_heading,
@@ -176,12 +179,15 @@ def confirm_gains(params: SearchParams, world_p: np.ndarray, belief: np.ndarray,
     # (it draws UAVs to what they may confirm) less the charge for risky looks
     excess = np.maximum(belief - prior, 0.0).ravel()
     confirming = np.isin(np.arange(len(params.type_names)), params.confirmer_types)
+    # looks happen after the next prediction step, which pulls cleared cells next to gray
+    # ones back toward the prior: judge the risk on the predicted world map
+    predicted_p = compensate(world_p, params.speed_ratio)
     look_maps = []
     for t in range(len(params.type_names)):
         look = (spec.w_look[0] if confirming[t] else spec.w_look[1]) * excess
         if spec.w_false_alarm > 0:
             look = look - spec.w_false_alarm * cue.declare_risk(
-                world_p, belief, params.p_detect[t], params.p_false[t], params.confirm)
+                predicted_p, belief, params.p_detect[t], params.p_false[t], params.confirm)
         look_maps.append(look if look.any() else None)
     gains = [g if look_maps[t] is None else g + objective.path_values(covered[i], look_maps[t])
              for i, (g, t) in enumerate(zip(gains, params.uav_type, strict=True))]

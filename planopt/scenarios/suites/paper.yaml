@@ -16,7 +16,9 @@ solvers:
 scenarios:
   - scenario: ../uav_search.yaml
     label: search-50x50
-    overrides: {steps: 100}
+    # the paper's problem: its gray area and its J (the default is calibrated, cue and confirm)
+    overrides: {steps: 100, world.map.prior: 0.5, objective.mode: paper,
+                objective.w_potential: 5.0, solver.belief: world}
     exclude: [enumerate]          # refuses joint windows of 8 UAVs (3^32 plans)
   - scenario: ../uav_search_small.yaml
     label: search-small

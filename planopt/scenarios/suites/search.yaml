@@ -28,7 +28,7 @@ solvers:
 scenarios:
   - scenario: ../uav_search.yaml
     label: calibrated
-    baseline: greedy (paper J)
+    baseline: [greedy (paper J), cue-confirm (greedy)]
   - scenario: ../uav_search_gray.yaml
     label: gray
-    baseline: greedy (paper J)
+    baseline: [greedy (paper J), cue-confirm (greedy)]
