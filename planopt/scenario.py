@@ -28,6 +28,7 @@ from planopt.errors import InputError
 
 Probability = Annotated[float, Field(ge=0.0, le=1.0)]
 NonNegative = Annotated[float, Field(ge=0.0)]
+Weight = Annotated[float, Field(ge=0.0, le=1e9, allow_inf_nan=False)]  # finite, >= 0
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 DEFAULT_SCENARIO = SCENARIO_DIR / "uav_search.yaml"
@@ -207,12 +208,12 @@ class ConfirmSpec(_Spec):
     """Cue and confirm (objective mode ``confirm``): suspects handed to confirming UAVs, and
     the hold term JH that keeps a suspect's predicted mass in its UAV's footprint."""
 
-    w_hold: NonNegative = Field(20.0, description="weight of the held predicted mass, per step")
-    w_reach: NonNegative = Field(10.0, description="weight of the suspect mass still in reach"
+    w_hold: Weight = Field(20.0, description="weight of the held predicted mass, per step")
+    w_reach: Weight = Field(10.0, description="weight of the suspect mass still in reach"
                                                    " at the window's end (discounted by steps)")
     reach_discount: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
         0.9, description="gamma: a suspect d steps away is worth gamma^d of its mass")
-    w_look: tuple[NonNegative, NonNegative] = Field(
+    w_look: tuple[Weight, Weight] = Field(
         (200.0, 20.0), description="weight of the belief's excess over the prior in the cells a"
                                    " path looks at: (confirming UAVs, the others)")
     suspect_factor: Annotated[float, Field(gt=1.0, le=1e6)] = Field(
@@ -222,14 +223,14 @@ class ConfirmSpec(_Spec):
     max_suspects: int = Field(16, ge=1, le=1000, description="strongest suspects considered")
     share: Probability = Field(0.5, description="worth of a second confirming UAV on one suspect"
                                                 " relative to the first (0: never share)")
-    share_mass: NonNegative = Field(0.3, description="suspect mass from which a second UAV"
+    share_mass: Weight = Field(0.3, description="suspect mass from which a second UAV"
                                                      " may be sent")
     confirmers: list[str] | None = Field(
         None, description="UAV types that take hand-offs (default: the type(s) of the highest"
                           " detection odds ratio P_D / P_F)")
     handoff: Literal["hungarian", "milp"] = Field(
         "hungarian", description="assignment solver of the hand-off (planopt.assign)")
-    w_false_alarm: NonNegative = Field(
+    w_false_alarm: Weight = Field(
         0.0, description="charge per expected false alarm of a look at a cell where one false"
                          " positive would declare on the world's map")
 
