@@ -1,6 +1,7 @@
 # The README default: 8 heterogeneous UAVs search a 50x50 area for 8 moving targets, with a
 # calibrated prior (targets / cells), planning on the cue-and-confirm objective: suspects are
-# handed to the optical UAVs (an assignment problem), which hold them in view to confirm.
+# handed to the UAVs (an assignment problem; an optical and a radar may share one), which hold
+# them in view to confirm.
 # The paper's planner on its own J: --set objective.mode=paper --set objective.w_potential=5
 # --set solver.belief=world (as in scenarios/suites/search.yaml).
 kind: uav_search
@@ -26,10 +27,13 @@ objective:
   w_potential: 1.0               # the paper's 5 pulls optical UAVs away from their suspects
   w_coordination: 1.0
   swarm_weights: [1.0, 1.0, 0.5]
-  confirm:                       # tuned on seeds 30-89 (README: cue and confirm)
+  confirm:                       # tuned on seeds 0-89 (README: cue and confirm)
     w_hold: 1000.0
     w_reach: 300.0
     w_look: [2000.0, 200.0]
     suspect_factor: 10.0
+    confirmers: [radar, optical] # radars too: a radar holds a suspect beside its optical
+    share: 1.0                   # a second UAV on a suspect counts in full ...
+    share_mass: 0.05             # ... from this mass on
     w_false_alarm: 1000.0        # matters only where one false positive would declare
 solver: {name: greedy, horizon: 4, time_limit: 2.0, belief: calibrated, options: {}}

@@ -26,10 +26,12 @@ objective:
   w_potential: 1.0               # the paper's 5 pulls optical UAVs away from their suspects
   w_coordination: 1.0
   swarm_weights: [1.0, 1.0, 0.5]
-  confirm:                       # tuned on seeds 30-89 (README: cue and confirm)
+  confirm:                       # tuned on seeds 0-89 (README: cue and confirm)
     w_hold: 1000.0
     w_reach: 300.0
     w_look: [2000.0, 200.0]
     suspect_factor: 10.0
+    # hand-offs to the optical UAVs only (the schema's default): radars holding suspects in
+    # the gray area make risky looks (on seeds 30-89: 3.75 false alarms against 3.47)
     w_false_alarm: 1000.0        # matters only where one false positive would declare
 solver: {name: greedy, horizon: 4, time_limit: 2.0, belief: calibrated, options: {}}
