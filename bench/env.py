@@ -45,10 +45,13 @@ def ours(world: AssignWorldSpec, batch: int, repeats: int, steps: int) -> float:
 
 
 def mpe2_spread(repeats: int, steps: int) -> float | None:
-    try:
-        from mpe2 import simple_spread_v3
+    try:  # renamed simple_spread_v4 in mpe2 1.2, same physics
+        from mpe2 import simple_spread_v4 as simple_spread_v3
     except ImportError:
-        return None
+        try:
+            from mpe2 import simple_spread_v3
+        except ImportError:
+            return None
     env = simple_spread_v3.parallel_env(N=3, max_cycles=10 ** 9, continuous_actions=True)
     env.reset(seed=0)
     rng = np.random.default_rng(0)

@@ -15,8 +15,21 @@ def _parity_world() -> AssignWorldSpec:
     return AssignWorldSpec(steps=50, robots=3, machines=machines, machines_collide=False)
 
 
-def test_physics_matches_mpe2_simple_spread_v3_over_50_steps_with_contacts():
-    simple_spread_v3 = pytest.importorskip("mpe2.simple_spread_v3")
+def mpe2_simple_spread():
+    """mpe2's simple_spread: v3 up to mpe2 1.1, renamed v4 in 1.2 with the same physics. mpe2
+    is a test dependency, so its absence fails the test rather than skipping it."""
+    import importlib
+
+    for name in ("simple_spread_v4", "simple_spread_v3"):
+        try:
+            return importlib.import_module(f"mpe2.{name}")
+        except ImportError:
+            continue
+    pytest.fail("mpe2 (a test dependency) has no simple_spread_v3 or _v4")
+
+
+def test_physics_matches_mpe2_simple_spread_over_50_steps_with_contacts():
+    simple_spread_v3 = mpe2_simple_spread()
     ref = simple_spread_v3.parallel_env(N=3, max_cycles=50, continuous_actions=True)
     ref.reset(seed=3)
     world = ref.unwrapped.world
