@@ -7,6 +7,7 @@ import json
 import os
 import time
 
+import numpy as np
 import pytest
 
 from planopt.cli import main
@@ -106,3 +107,18 @@ def test_crowded_episode_is_conflict_free_and_repeatable(small_search, solver):
         assert all(d["status"] == "optimal" for d in first.decisions)
         again = run()
         assert [d["plan"] for d in again.decisions] == [d["plan"] for d in first.decisions]
+
+
+def test_states_carry_the_planning_belief_into_windows():
+    gray = api.load({"kind": "uav_search", "world": {"grid": [12, 10], "map": {"prior": 0.5},
+                                                     "uavs": {"radar": 1, "optical": 1}},
+                     "objective": {"mode": "confirm"}, "solver": {"horizon": 2,
+                                                                  "belief": "calibrated"}})
+    states = list(api.states_along(gray, "greedy", every=3, steps=7))
+    assert all(s.belief is not None for s in states)
+    last = states[-1]
+    assert not np.allclose(last.belief, last.p)       # calibrated belief vs the gray map
+    window = api.make_window(gray, last)
+    assert np.array_equal(window.p, last.belief.ravel())   # the planner plans on its belief
+    plain = api.load({**gray.model_dump(mode="json"), "solver": {"horizon": 2}})
+    assert api.initial_state(plain).belief is None

@@ -29,7 +29,8 @@ from planopt.solvers import Decision, make_solver
 @dataclass(frozen=True, eq=False)
 class SearchState:
     """A world snapshot, all a window needs: UAV cells (n, 2) as (x, y), headings (n,), and the
-    maps p, chi, s (Ly, Lx) at ``step``."""
+    maps p, chi, s (Ly, Lx) at ``step``; ``belief`` (Ly, Lx) the planner's own calibrated map
+    where the scenario keeps one (``solver.belief: calibrated``), else None."""
 
     step: int
     uav_xy: np.ndarray
@@ -37,13 +38,14 @@ class SearchState:
     p: np.ndarray
     chi: np.ndarray
     s: np.ndarray
+    belief: np.ndarray | None = None
 
     @classmethod
-    def from_world(cls, world: World) -> SearchState:
+    def from_world(cls, world: World, belief: np.ndarray | None = None) -> SearchState:
         m = world.infomap
         return cls(step=world.t, uav_xy=world.uav_xy.copy(),
                    uav_heading=world.uav_heading.copy(), p=m.p.copy(), chi=m.chi.copy(),
-                   s=m.s.copy())
+                   s=m.s.copy(), belief=None if belief is None else belief.copy())
 
 
 def load(scenario: UavSearchScenario | str | Path | dict | None = None) -> UavSearchScenario:
@@ -57,8 +59,13 @@ def load(scenario: UavSearchScenario | str | Path | dict | None = None) -> UavSe
 
 
 def initial_state(scenario: UavSearchScenario | str | Path | dict | None = None) -> SearchState:
+    from planopt.search.episode import make_belief
+
     scenario = load(scenario)
-    return SearchState.from_world(World(SearchParams.from_scenario(scenario), scenario.seed))
+    params = SearchParams.from_scenario(scenario)
+    belief = make_belief(params)
+    return SearchState.from_world(World(params, scenario.seed),
+                                  None if belief is None else belief.p)
 
 
 def make_window(scenario: UavSearchScenario | str | Path | dict | None = None,
@@ -72,7 +79,8 @@ def make_window(scenario: UavSearchScenario | str | Path | dict | None = None,
                         InfoMap(state.p.copy(), state.chi.copy(), state.s.copy()),
                         state.uav_xy, state.uav_heading, step=state.step,
                         horizon=horizon or scenario.solver.horizon,
-                        time_limit=time_limit or scenario.solver.time_limit, seed=scenario.seed)
+                        time_limit=time_limit or scenario.solver.time_limit, seed=scenario.seed,
+                        belief=state.belief)
 
 
 def solve_window(window: Window, solver: str = "milp", options: dict[str, Any] | None = None,
@@ -90,15 +98,20 @@ def states_along(scenario: UavSearchScenario | str | Path | dict | None = None,
                  steps: int | None = None) -> Iterator[SearchState]:
     """States every ``every`` steps of an episode flown by ``solver`` (first move of each
     plan), from step 0 up to ``steps`` (default: the scenario's length)."""
+    from planopt.search.episode import make_belief, plan_step, window_at
+    from planopt.solvers import solver_info
+
     scenario = load(scenario)
     params = SearchParams.from_scenario(scenario)
     world = World(params, scenario.seed)
+    belief = make_belief(params)  # the scenario's planning belief, as in an episode
     planner = make_solver(solver, model="uav_search", time_limit=scenario.solver.time_limit,
                           seed=scenario.seed)
+    kind = solver_info(solver, "uav_search").kind
     for t in range(steps if steps is not None else scenario.steps):
         if t % every == 0:
-            yield SearchState.from_world(world)
-        window = build_window(params, world.infomap, world.uav_xy, world.uav_heading,
-                              step=world.t, horizon=scenario.solver.horizon,
-                              time_limit=scenario.solver.time_limit, seed=scenario.seed)
-        world.step(np.array([cells[0] for cells in planner.plan(window).plan]))
+            yield SearchState.from_world(world, None if belief is None else belief.p)
+        decision = plan_step(planner, window_at(world, scenario, belief), world, kind)
+        seen = world.step(np.array([cells[0] for cells in decision.plan]))
+        if belief is not None:
+            belief.update(seen)
