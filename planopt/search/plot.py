@@ -51,7 +51,9 @@ def plot_episode(result: RunResult, path) -> None:
     ax.set_ylim(-0.5, ly - 0.5)
     ax.set_xlabel("x (cells)")
     ax.set_ylabel("y (cells)")
-    ax.set_title(f"{result.scenario['name']}: {result.solver['name']}, seed {result.seed}")
+    mode = result.scenario.get("objective", {}).get("mode", "paper")
+    ax.set_title(f"{result.scenario['name']}: {result.solver['name']} on the {mode} objective,"
+                 f" seed {result.seed}")
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=5, fontsize=8,
               frameon=False)
 
@@ -69,4 +71,5 @@ def plot_episode(result: RunResult, path) -> None:
     ax2.legend(loc="upper left")
     ax2.grid(alpha=0.3)
     fig.tight_layout()
+    fig.subplots_adjust(bottom=0.14)  # room for the map's legend below its axis
     save_figure(fig, path)
