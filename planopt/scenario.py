@@ -35,9 +35,10 @@ DEFAULT_SCENARIO = SCENARIO_DIR / "uav_search.yaml"
 
 
 class _Spec(BaseModel):
-    """Base for all scenario sections: frozen, unknown keys rejected."""
+    """Base for all scenario sections: frozen, unknown keys rejected, and no inf or nan in any
+    number (they pass range checks such as ``ge=0`` and break arithmetic and JSON later)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 # ---------------------------------------------------------------- uav_search (DESIGN 3)

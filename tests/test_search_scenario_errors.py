@@ -150,3 +150,27 @@ def test_starts_with_no_conflict_free_first_window_exit_2(tmp_path, capsys):
     assert main(["solve", str(path), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"error: {path}: world.uavs: ") and "no conflict-free plan" in err
+
+
+@pytest.mark.parametrize(("raw", "field"), [
+    (with_change("objective.w_value", float("inf")), "objective.w_value"),
+    (with_change("objective.swarm_weights", [1.0, float("nan"), 1.0]),
+     "objective.swarm_weights[1]"),
+    (with_change("solver.time_limit", float("inf")), "solver.time_limit"),
+    (with_change("world.uav_types", {"radar": {"weights": [float("inf"), 1, 1]}}),
+     "world.uav_types.radar.weights[0]"),
+    ({"kind": "robot_assignment", "world": {"priority_weight": float("inf")}},
+     "world.priority_weight"),
+    ({"kind": "robot_assignment", "solver": {"time_limit": float("nan")}}, "solver.time_limit"),
+])
+def test_non_finite_numbers_are_bad_input(raw, field, tmp_path, capsys):
+    path = tmp_path / "inf.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"error: {path}: {field}: " in err and "finite" in err and "Traceback" not in err
+
+
+def test_time_limit_flag_inf_is_bad_input(capsys):
+    assert main(["solve", "--time-limit", "inf", "--steps", "1", "--quiet"]) == 2
+    assert "solver.time_limit: Input should be a finite number" in capsys.readouterr().err

@@ -30,7 +30,7 @@ SeedList = list[Annotated[int, Field(ge=0)]]
 
 
 class _Spec(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class SolverEntry(_Spec):
