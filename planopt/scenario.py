@@ -18,6 +18,7 @@ from pydantic import (
     ConfigDict,
     Discriminator,
     Field,
+    Strict,
     Tag,
     ValidationError,
     field_validator,
@@ -26,9 +27,14 @@ from pydantic import (
 
 from planopt.errors import InputError
 
-Probability = Annotated[float, Field(ge=0.0, le=1.0)]
-NonNegative = Annotated[float, Field(ge=0.0)]
-Weight = Annotated[float, Field(ge=0.0, le=1e9, allow_inf_nan=False)]  # finite, >= 0
+# Strict numbers: YAML's `true` is not the integer 1, 1.5 is not an integer, "3" is not a
+# number (an int is still a valid float). Coercing them silently runs something else than
+# what the user wrote.
+Int = Annotated[int, Strict()]
+Real = Annotated[float, Strict()]
+Probability = Annotated[Real, Field(ge=0.0, le=1.0)]
+NonNegative = Annotated[Real, Field(ge=0.0)]
+Weight = Annotated[Real, Field(ge=0.0, le=1e9, allow_inf_nan=False)]  # finite, >= 0
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 DEFAULT_SCENARIO = SCENARIO_DIR / "uav_search.yaml"
@@ -47,7 +53,7 @@ class _Spec(BaseModel):
 class UavTypeSpec(_Spec):
     """A sensor type; its footprint is a Chebyshev square of side 2r+1 cells, clipped."""
 
-    footprint_radius: int = Field(2, ge=0, le=20, description="r, cells")
+    footprint_radius: Int = Field(2, ge=0, le=20, description="r, cells")
     p_detect: Probability = Field(0.7, description="P_D = P(b=1 | target in cell)")
     p_false: Probability = Field(0.15, description="P_F = P(b=1 | no target in cell)")
     weights: tuple[NonNegative, NonNegative, NonNegative] = Field(
@@ -72,12 +78,12 @@ class UavSpec(_Spec):
     """One UAV: its type, start cell (x, y) and heading 0..7 = E, NE, N, NW, W, SW, S, SE."""
 
     type: str
-    start: tuple[int, int]
-    heading: int = Field(2, ge=0, le=7)
+    start: tuple[Int, Int]
+    heading: Int = Field(2, ge=0, le=7)
 
 
 class TargetsSpec(_Spec):
-    count: int = Field(8, ge=0, le=100_000, description="k, number of targets")
+    count: Int = Field(8, ge=0, le=100_000, description="k, number of targets")
     speed_ratio: Probability = Field(0.5, description="q = v_t / v_d, chance a target moves")
 
 
@@ -88,10 +94,10 @@ class PheromoneSpec(_Spec):
 
 
 class MapSpec(_Spec):
-    prior: Literal["calibrated"] | float | list[list[Probability]] = Field(
+    prior: Literal["calibrated"] | Real | list[list[Probability]] = Field(
         "calibrated", description="p0: 'calibrated' (targets.count / cells), one number, or Ly"
                                   " rows of Lx values (prior[y][x] is cell (x, y))")
-    confirm: float = Field(0.95, gt=0.0, le=1.0, description="p_confirm: declare a cell")
+    confirm: Real = Field(0.95, gt=0.0, le=1.0, description="p_confirm: declare a cell")
     tau: Probability = Field(0.95, description="uncertainty regrowth chi <- 1 - tau (1 - chi)")
     pheromone: PheromoneSpec = PheromoneSpec()
 
@@ -104,12 +110,12 @@ class MapSpec(_Spec):
 
 
 class SearchWorldSpec(_Spec):
-    grid: tuple[Annotated[int, Field(gt=0, le=10_000)], Annotated[int, Field(gt=0, le=10_000)]] = (
+    grid: tuple[Annotated[Int, Field(gt=0, le=10_000)], Annotated[Int, Field(gt=0, le=10_000)]] = (
         50, 50)
-    max_turn_deg: int = Field(45, ge=0, le=180, description="theta, degrees, multiple of 45")
+    max_turn_deg: Int = Field(45, ge=0, le=180, description="theta, degrees, multiple of 45")
     targets: TargetsSpec = TargetsSpec()
     uav_types: dict[str, UavTypeSpec] = Field(default_factory=lambda: dict(DEFAULT_UAV_TYPES))
-    uavs: list[UavSpec] | dict[str, Annotated[int, Field(ge=0)]] = Field(
+    uavs: list[UavSpec] | dict[str, Annotated[Int, Field(ge=0)]] = Field(
         default_factory=lambda: {"radar": 4, "optical": 4})
     map: MapSpec = MapSpec()
 
@@ -212,16 +218,16 @@ class ConfirmSpec(_Spec):
     w_hold: Weight = Field(20.0, description="weight of the held predicted mass, per step")
     w_reach: Weight = Field(10.0, description="weight of the suspect mass still in reach"
                                                    " at the window's end (discounted by steps)")
-    reach_discount: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
+    reach_discount: Annotated[Real, Field(gt=0.0, le=1.0)] = Field(
         0.9, description="gamma: a suspect d steps away is worth gamma^d of its mass")
     w_look: tuple[Weight, Weight] = Field(
         (200.0, 20.0), description="weight of the belief's excess over the prior in the cells a"
                                    " path looks at: (confirming UAVs, the others)")
-    suspect_factor: Annotated[float, Field(gt=1.0, le=1e6)] = Field(
+    suspect_factor: Annotated[Real, Field(gt=1.0, le=1e6)] = Field(
         10.0, description="a cell is a suspect when its odds reach this factor x the prior odds")
-    suspect_radius: int = Field(2, ge=0, le=10, description="cells around a suspect whose"
+    suspect_radius: Int = Field(2, ge=0, le=10, description="cells around a suspect whose"
                                                               " excess mass is its own")
-    max_suspects: int = Field(16, ge=1, le=1000, description="strongest suspects considered")
+    max_suspects: Int = Field(16, ge=1, le=1000, description="strongest suspects considered")
     share: Probability = Field(0.5, description="worth of a second confirming UAV on one suspect"
                                                 " relative to the first (0: never share)")
     share_mass: Weight = Field(0.3, description="suspect mass from which a second UAV"
@@ -251,8 +257,8 @@ class SearchObjectiveSpec(_Spec):
 
 class SearchSolverSpec(_Spec):
     name: str = "greedy"
-    horizon: int = Field(4, ge=1, le=10, description="H, steps in the planning window")
-    time_limit: float = Field(2.0, gt=0.0, description="seconds per decision")
+    horizon: Int = Field(4, ge=1, le=10, description="H, steps in the planning window")
+    time_limit: Real = Field(2.0, gt=0.0, description="seconds per decision")
     belief: Literal["world", "calibrated"] = Field(
         "world", description="the map the planner plans on: the world's (declaration) map, or"
                              " its own calibrated map fed the same observations")
@@ -262,8 +268,8 @@ class SearchSolverSpec(_Spec):
 class UavSearchScenario(_Spec):
     kind: Literal["uav_search"] = "uav_search"
     name: str = "unnamed"
-    seed: int = Field(0, ge=0)
-    steps: int = Field(200, ge=1, le=1_000_000, description="episode length, UAV steps")
+    seed: Int = Field(0, ge=0)
+    steps: Int = Field(200, ge=1, le=1_000_000, description="episode length, UAV steps")
     world: SearchWorldSpec = SearchWorldSpec()
     objective: SearchObjectiveSpec = SearchObjectiveSpec()
     solver: SearchSolverSpec = SearchSolverSpec()
@@ -293,7 +299,7 @@ def _in_arena(point: tuple[float, float]) -> tuple[float, float]:
 class MachineSpec(_Spec):
     """One machine at ``pos`` (arena units); ``priority`` counts only if ``needs``."""
 
-    pos: tuple[float, float]
+    pos: tuple[Real, Real]
     needs: bool = False
     priority: NonNegative = 0.0
 
@@ -304,11 +310,11 @@ class MachineLayoutSpec(_Spec):
     """Machines generated per episode: on a rows x cols grid, or ``count`` at random."""
 
     layout: Literal["rows", "random"] = "rows"
-    rows: int = Field(2, ge=1, le=100)
-    cols: int = Field(3, ge=1, le=100)
-    count: int | None = Field(None, ge=1, le=10_000,
+    rows: Int = Field(2, ge=1, le=100)
+    cols: Int = Field(3, ge=1, le=100)
+    count: Int | None = Field(None, ge=1, le=10_000,
                               description="machines for layout random (default rows*cols)")
-    needing: int = Field(3, ge=0, description="m_Y, machines that need material")
+    needing: Int = Field(3, ge=0, description="m_Y, machines that need material")
 
     @property
     def machine_count(self) -> int:
@@ -325,8 +331,8 @@ class MachineLayoutSpec(_Spec):
 
 
 class AssignWorldSpec(_Spec):
-    steps: int = Field(50, ge=1, le=100_000, description="T, steps per episode")
-    robots: Annotated[int, Field(ge=1, le=10_000)] | list[tuple[float, float]] = 3
+    steps: Int = Field(50, ge=1, le=100_000, description="T, steps per episode")
+    robots: Annotated[Int, Field(ge=1, le=10_000)] | list[tuple[Real, Real]] = 3
     # A list is machines given one by one; anything else is read as a layout, so a mistake
     # is reported against the form the user meant, not against both.
     machines: Annotated[
@@ -371,19 +377,19 @@ class AssignWorldSpec(_Spec):
 
 class AssignSolverSpec(_Spec):
     name: str = "hungarian"
-    reassign_every: int = Field(0, ge=0, description="steps between assignments; 0 = once at t=0")
+    reassign_every: Int = Field(0, ge=0, description="steps between assignments; 0 = once at t=0")
     controller: Literal["direct", "avoid"] = Field(
         "direct", description="how non-learned assigners drive robots: straight to the goal,"
                               " or steering around other machines and robots")
-    time_limit: float = Field(10.0, gt=0.0, description="seconds per decision")
+    time_limit: Real = Field(10.0, gt=0.0, description="seconds per decision")
     options: dict[str, Any] = Field(default_factory=dict)
 
 
 class RobotAssignmentScenario(_Spec):
     kind: Literal["robot_assignment"] = "robot_assignment"
     name: str = "unnamed"
-    seed: int = Field(0, ge=0)
-    episodes: int = Field(10, ge=1, le=1_000_000)
+    seed: Int = Field(0, ge=0)
+    episodes: Int = Field(10, ge=1, le=1_000_000)
     world: AssignWorldSpec = AssignWorldSpec()
     solver: AssignSolverSpec = AssignSolverSpec()
 
@@ -468,7 +474,7 @@ def parse_scenario(raw: Any, source: str = "<scenario>",
     for dotted, value in (overrides or {}).items():
         _set_dotted(raw, dotted, value)
     kind = raw.get("kind")
-    if kind not in SCENARIO_KINDS:
+    if not isinstance(kind, str) or kind not in SCENARIO_KINDS:
         raise InputError(f"unknown kind {kind!r}; allowed: {', '.join(SCENARIO_KINDS)}",
                          source=source, field="kind")
     try:
@@ -491,6 +497,31 @@ def load_scenario(path: str | Path | None = None,
     return parse_scenario(read_yaml(path), source=str(path), overrides=overrides)
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """yaml's safe loader, but a key given twice in one mapping is an error: silently keeping
+    the last one would run something else than the file seems to say."""
+
+    def construct_mapping(self, node, deep=False):
+        seen: dict[Any, Any] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                if key in seen:
+                    raise yaml.constructor.ConstructorError(
+                        "while constructing a mapping", node.start_mark,
+                        f"duplicate key {key!r} (first at line {seen[key].line + 1})",
+                        key_node.start_mark)
+                seen[key] = key_node.start_mark
+            except TypeError:  # an unhashable key: the base class reports it
+                break
+        return super().construct_mapping(node, deep=deep)
+
+
+def parse_yaml(text: str) -> Any:
+    """The YAML document in ``text`` (safe tags only; a duplicate key is a YAMLError)."""
+    return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
+
+
 def read_yaml(path: str | Path) -> Any:
     """The YAML document in ``path``; a missing, unreadable or malformed file is an
     InputError naming the file (and the line, for bad YAML)."""
@@ -503,7 +534,7 @@ def read_yaml(path: str | Path) -> Any:
         raise InputError(f"cannot read the file ({exc.__class__.__name__}: {exc})",
                          source=source) from None
     try:
-        return yaml.safe_load(text)
+        return parse_yaml(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

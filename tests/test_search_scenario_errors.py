@@ -81,6 +81,13 @@ CASES = {
     "unknown confirm key": (with_change("objective.confirm.w_hod", 1), "objective.confirm.w_hod",
                             "unknown key"),
     "belief": (with_change("solver.belief", "bayes"), "solver.belief", "'calibrated'"),
+    "bool as an integer": (with_change("steps", True), "steps", "valid integer"),
+    "bool grid": (with_change("world.grid", [True, True]), "world.grid[0]", "valid integer"),
+    "fractional start": (with_change("world.uavs", [{"type": "radar", "start": [0.7, 4.9]}]),
+                         "world.uavs[0].start[0]", "valid integer"),
+    "number as a string": (with_change("solver.time_limit", "2"), "solver.time_limit",
+                           "valid number"),
+    "kind a list": ({"kind": ["uav_search"]}, "kind", "unknown kind"),
     "trapped start": (with_change("world.uavs", [{"type": "radar", "start": [9, 9],
                                                   "heading": 1}]), "world.uavs[0].heading",
                       "cannot keep flying"),
@@ -174,3 +181,12 @@ def test_non_finite_numbers_are_bad_input(raw, field, tmp_path, capsys):
 def test_time_limit_flag_inf_is_bad_input(capsys):
     assert main(["solve", "--time-limit", "inf", "--steps", "1", "--quiet"]) == 2
     assert "solver.time_limit: Input should be a finite number" in capsys.readouterr().err
+
+
+def test_duplicate_keys_are_bad_yaml(tmp_path, capsys):
+    path = tmp_path / "dup.yaml"
+    path.write_text("kind: uav_search\nsteps: 10\nworld:\n  grid: [8, 8]\n  grid: [9, 9]\n")
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {path}: not valid YAML at line 5")
+    assert "duplicate key 'grid' (first at line 4)" in err

@@ -20,7 +20,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from planopt.errors import InputError
-from planopt.scenario import SCENARIO_DIR, parse_scenario, read_yaml, scenario_dict
+from planopt.scenario import SCENARIO_DIR, parse_scenario, parse_yaml, read_yaml, scenario_dict
 from planopt.solvers import MODELS, solver_info, solver_keys
 
 # Constructor options that set a solver's thread count. Where a solver has one and the suite
@@ -165,7 +165,7 @@ def _scenario_raw(entry: ScenarioEntry, base: Path, field: str) -> tuple[dict, s
         raise InputError(f"no scenario file {entry.scenario!r} (looked beside the suite and"
                          f" among the packaged ones: {packaged})", field=field)
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = parse_yaml(path.read_text())
     except (OSError, yaml.YAMLError) as exc:
         raise InputError(f"cannot read {path}: {exc}", field=field) from None
     if not isinstance(raw, dict):
