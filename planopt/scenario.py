@@ -33,7 +33,9 @@ from planopt.errors import InputError
 Int = Annotated[int, Strict()]
 Real = Annotated[float, Strict()]
 Probability = Annotated[Real, Field(ge=0.0, le=1.0)]
-NonNegative = Annotated[Real, Field(ge=0.0)]
+# Weights and priorities at most 1e12: sums and products of a few of them stay finite
+# (two priorities of 1e308 overflowed to inf and normalised to 0).
+NonNegative = Annotated[Real, Field(ge=0.0, le=1e12)]
 Weight = Annotated[Real, Field(ge=0.0, le=1e9, allow_inf_nan=False)]  # finite, >= 0
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
@@ -258,7 +260,7 @@ class SearchObjectiveSpec(_Spec):
 class SearchSolverSpec(_Spec):
     name: str = "greedy"
     horizon: Int = Field(4, ge=1, le=10, description="H, steps in the planning window")
-    time_limit: Real = Field(2.0, gt=0.0, description="seconds per decision")
+    time_limit: Real = Field(2.0, gt=0.0, le=1e6, description="seconds per decision")
     belief: Literal["world", "calibrated"] = Field(
         "world", description="the map the planner plans on: the world's (declaration) map, or"
                              " its own calibrated map fed the same observations")
@@ -381,7 +383,7 @@ class AssignSolverSpec(_Spec):
     controller: Literal["direct", "avoid"] = Field(
         "direct", description="how non-learned assigners drive robots: straight to the goal,"
                               " or steering around other machines and robots")
-    time_limit: Real = Field(10.0, gt=0.0, description="seconds per decision")
+    time_limit: Real = Field(10.0, gt=0.0, le=1e6, description="seconds per decision")
     options: dict[str, Any] = Field(default_factory=dict)
 
 

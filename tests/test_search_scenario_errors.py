@@ -178,6 +178,19 @@ def test_non_finite_numbers_are_bad_input(raw, field, tmp_path, capsys):
     assert f"error: {path}: {field}: " in err and "finite" in err and "Traceback" not in err
 
 
+def test_overflowing_priorities_and_weights_are_bad_input(tmp_path, capsys):
+    raw = {"kind": "robot_assignment", "world": {"machines": [
+        {"pos": [0, 0], "needs": True, "priority": 1e308},
+        {"pos": [0.5, 0], "needs": True, "priority": 1e308}]}}
+    path = tmp_path / "big.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    assert main(["validate", str(path)]) == 2
+    assert f"error: {path}: world.machines[0].priority: " in capsys.readouterr().err
+    path.write_text(yaml.safe_dump(with_change("objective.w_value", 1e300)))
+    assert main(["validate", str(path)]) == 2
+    assert "objective.w_value: Input should be less than or equal to" in capsys.readouterr().err
+
+
 def test_time_limit_flag_inf_is_bad_input(capsys):
     assert main(["solve", "--time-limit", "inf", "--steps", "1", "--quiet"]) == 2
     assert "solver.time_limit: Input should be a finite number" in capsys.readouterr().err
