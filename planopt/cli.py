@@ -69,12 +69,15 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    from planopt.results import check_writable, write_result
+    from planopt.results import check_output, publish, staged_path, write_result
     from planopt.scenario import load_scenario
 
-    for path, flag in ((args.out, "--out"), (args.plot, "--plot")):
-        if path:
-            check_writable(path, args.force, flag)
+    # every output target is checked before the run, so a long run never ends in a traceback
+    targets = {flag: check_output(path, args.force, flag, suffix)
+               for path, flag, suffix in ((args.out, "--out", ".json"),
+                                          (args.plot, "--plot", ".png")) if path is not None}
+    if len(targets) == 2 and targets["--out"].resolve() == targets["--plot"].resolve():
+        raise InputError("--out and --plot name the same file", field="--plot")
     scenario = load_scenario(args.scenario, overrides=_overrides(args))
     module = model_module(scenario.kind)
     try:
@@ -90,14 +93,15 @@ def cmd_solve(args: argparse.Namespace) -> int:
         for label, value in module.summary_rows(result):
             table.add_row(label, value)
         console.print(table)
-    if args.out:
-        write_result(result, args.out)
+    for flag, target in targets.items():
+        staged = staged_path(target)
+        if flag == "--out":
+            write_result(result, staged)
+        else:
+            module.plot_result(result, staged)
+        publish(staged, target, args.force, flag)
         if not args.quiet:
-            console.print(f"wrote {args.out}")
-    if args.plot:
-        module.plot_result(result, args.plot)
-        if not args.quiet:
-            console.print(f"wrote {args.plot}")
+            console.print(f"wrote {target}")
     return 0
 
 

@@ -107,10 +107,65 @@ def dumps(data: Any) -> str:
     return json.dumps(data, indent=2, default=_json_default, allow_nan=False) + "\n"
 
 
-def check_writable(path: str | Path, force: bool, flag: str) -> None:
-    """Refuse to replace an existing output unless ``--force`` was given."""
-    if Path(path).exists() and not force:
-        raise InputError(f"{path} exists; pass --force to overwrite it", field=flag)
+MAX_NAME = 200  # characters in an output's file name: the temporary name adds about 20
+
+
+def check_output(path: str | Path, force: bool, flag: str, suffix: str) -> Path:
+    """Everything about an output target that can be checked before a long run: a file name
+    (not empty, not a folder, ending in ``suffix``, not too long), in a folder that exists or
+    can be made and takes a file, and not an existing file unless ``--force``."""
+    text = str(path)
+    if not text.strip():
+        raise InputError("needs a file name", field=flag)
+    target = Path(text)
+    if target.is_dir():
+        raise InputError(f"{text} is a folder; give a file name ending in {suffix}", field=flag)
+    if target.suffix.lower() != suffix:
+        raise InputError(f"{text}: the file name must end in {suffix}", field=flag)
+    if len(target.name) > MAX_NAME:
+        raise InputError(f"the file name has {len(target.name)} characters; at most {MAX_NAME}",
+                         field=flag)
+    folder = target.parent
+    while not folder.exists():  # the nearest folder that exists must take new entries
+        folder = folder.parent
+    if not folder.is_dir():
+        raise InputError(f"{folder} is a file, not a folder", field=flag)
+    try:  # root passes os.access everywhere: really create (and remove) a file there
+        fd, probe = tempfile.mkstemp(prefix=".planopt-probe.", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"cannot write in {folder} ({exc.strerror or exc})", field=flag) from None
+    if target.exists() and not force:
+        raise InputError(f"{text} exists; pass --force to overwrite it", field=flag)
+    return target
+
+
+def publish(staged: Path, target: Path, force: bool, flag: str) -> None:
+    """Move a finished output into place: replace with ``--force``, else create the name
+    exclusively (a hard link), so an output another process made meanwhile is never
+    replaced; then the staged file is kept and named in the error, so nothing is lost."""
+    if force:
+        os.replace(staged, target)
+        return
+    try:
+        os.link(staged, target)
+    except FileExistsError:
+        raise InputError(f"{target} was created by another process during the run; this run's"
+                         f" output is kept in {staged} (pass --force to overwrite)",
+                         field=flag) from None
+    except OSError:  # a filesystem without hard links: check, then rename
+        if target.exists():
+            raise InputError(f"{target} was created during the run; this run's output is kept"
+                             f" in {staged}", field=flag) from None
+        os.replace(staged, target)
+        return
+    staged.unlink()
+
+
+def staged_path(target: Path) -> Path:
+    """A hidden name beside ``target`` for an output being written."""
+    return target.with_name(f".{target.stem}.{os.getpid()}.staged{target.suffix}")
 
 
 def write_result(result: RunResult, path: str | Path) -> None:

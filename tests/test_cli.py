@@ -91,3 +91,40 @@ def test_set_overrides_fields_and_bad_pairs_exit_2(tmp_path, capsys):
         assert main(["solve", small, "--quiet", *bad]) == 2
         err = capsys.readouterr().err
         assert words in err and "Traceback" not in err
+
+
+def test_output_targets_are_checked_before_the_run(tmp_path, capsys):
+    small = str(SCENARIO_DIR / "uav_search_small.yaml")
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    cases = [(["--out", str(tmp_path)], "--out", "is a folder"),
+             (["--out", str(blocker / "x.json")], "--out", "is a file, not a folder"),
+             (["--out", ""], "--out", "needs a file name"),
+             (["--plot", str(tmp_path / "p.xyz")], "--plot", "must end in .png"),
+             (["--out", str(tmp_path / ("n" * 250 + ".json"))], "--out", "at most 200"),
+             (["--out", str(tmp_path / "r.json"), "--plot", str(tmp_path / "r.json")],
+              "--plot", "must end in .png")]
+    for flags, field, words in cases:
+        assert main(["solve", small, "--quiet", "--steps", "2", *flags]) == 2, flags
+        err = capsys.readouterr().err
+        assert err.startswith(f"error: {field}: ") and words in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]  # nothing written
+
+
+def test_an_output_made_during_the_run_is_not_replaced(tmp_path):
+    from planopt.errors import InputError
+    from planopt.results import publish, staged_path
+
+    target = tmp_path / "r.json"
+    staged = staged_path(target)
+    staged.write_text("mine")
+    target.write_text("theirs")                 # another process got there first
+    try:
+        publish(staged, target, force=False, flag="--out")
+    except InputError as exc:
+        assert "kept in" in str(exc)
+    else:
+        raise AssertionError("publish replaced another process's output")
+    assert target.read_text() == "theirs" and staged.read_text() == "mine"
+    publish(staged, target, force=True, flag="--out")
+    assert target.read_text() == "mine" and not staged.exists()
