@@ -109,6 +109,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from planopt.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    # build the solver as solve does before its first step: its options are checked there
+    builder = {"uav_search": ("planopt.search.episode", "make_search_solver"),
+               "robot_assignment": ("planopt.assign.episode", "make_assign_solver")}
+    module, name = builder[scenario.kind]
+    try:
+        getattr(importlib.import_module(module), name)(scenario)
+    except InputError as exc:
+        raise (exc if exc.source else exc.with_source(args.scenario or "scenario")) from None
     print(f"ok: {args.scenario or 'default scenario'}: {scenario.kind} '{scenario.name}',"
           f" solver {scenario.solver.name}")
     return 0

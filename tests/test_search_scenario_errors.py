@@ -203,3 +203,17 @@ def test_duplicate_keys_are_bad_yaml(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith(f"error: {path}: not valid YAML at line 5")
     assert "duplicate key 'grid' (first at line 4)" in err
+
+
+@pytest.mark.parametrize(("options", "words"), [
+    ({"hint": "hungarian"}, "is for robot_assignment"),
+    ({"hint": ["greedy"]}, "hint must be"),
+    ({"depth": 3}, "unknown option 'depth'"),
+])
+def test_validate_builds_the_solver_like_solve(options, words, tmp_path, capsys):
+    path = tmp_path / "opt.yaml"
+    path.write_text(yaml.safe_dump(with_change("solver", {"name": "milp", "options": options})))
+    for verb in (["validate"], ["solve", "--quiet"]):
+        assert main([*verb, str(path)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"error: {path}: solver.options: ") and words in err, err

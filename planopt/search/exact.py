@@ -76,6 +76,16 @@ class MilpSolver:
             raise ValueError(f"relative_gap must be in [0, 1), got {relative_gap}")
         if workers < 0:
             raise ValueError(f"workers must be >= 0 (0: one per CPU, at most 8), got {workers}")
+        if hint is not None:  # checked now, not at the first window
+            from planopt.errors import InputError
+            from planopt.solvers import check_solver
+
+            if not isinstance(hint, str):
+                raise ValueError(f"hint must be a uav_search solver's name or null, got {hint!r}")
+            try:
+                check_solver(hint, "uav_search")
+            except InputError as exc:
+                raise ValueError(f"hint: {exc.problems[0][1]}") from None
         # one worker (the default) is deterministic: same window, same plan
         self.time_limit = float(time_limit)
         self.relative_gap = float(relative_gap)
