@@ -519,9 +519,38 @@ class _UniqueKeyLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
+MAX_YAML_BYTES = 10 * 1024 * 1024   # a scenario or suite file larger than this is refused
+MAX_YAML_VALUES = 1_000_000         # values after expanding aliases ("billion laughs")
+
+
+class YamlTooLarge(yaml.YAMLError):
+    """A document whose aliases expand past MAX_YAML_VALUES."""
+
+
+def _check_expansion(data: Any) -> None:
+    """Count values as if every alias were copied out; stop past MAX_YAML_VALUES. Aliases
+    share one object, so a 1 KB file can stand for 10^9 values that any later copy or
+    serialisation would build."""
+    count, stack = 0, [data]
+    while stack:
+        node = stack.pop()
+        count += 1
+        if count > MAX_YAML_VALUES:
+            raise YamlTooLarge(f"the document expands to more than {MAX_YAML_VALUES:,} values"
+                               " (through aliases)")
+        if isinstance(node, dict):
+            stack.extend(node.keys())
+            stack.extend(node.values())
+        elif isinstance(node, list):
+            stack.extend(node)
+
+
 def parse_yaml(text: str) -> Any:
-    """The YAML document in ``text`` (safe tags only; a duplicate key is a YAMLError)."""
-    return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
+    """The YAML document in ``text`` (safe tags only; a duplicate key, or aliases expanding
+    past MAX_YAML_VALUES, is a YAMLError)."""
+    data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
+    _check_expansion(data)
+    return data
 
 
 def read_yaml(path: str | Path) -> Any:
@@ -529,7 +558,12 @@ def read_yaml(path: str | Path) -> Any:
     InputError naming the file (and the line, for bad YAML)."""
     source = str(path)
     try:
-        text = Path(path).read_text()
+        with open(path, "rb") as handle:  # at most the limit: /dev/zero must not fill memory
+            raw = handle.read(MAX_YAML_BYTES + 1)
+        if len(raw) > MAX_YAML_BYTES:
+            raise InputError(f"the file is larger than {MAX_YAML_BYTES // 2 ** 20} MB; a"
+                             " scenario or suite is a few KB", source=source)
+        text = raw.decode("utf-8")
     except FileNotFoundError:
         raise InputError("no such file", source=source) from None
     except (OSError, UnicodeDecodeError) as exc:
@@ -537,6 +571,8 @@ def read_yaml(path: str | Path) -> Any:
                          source=source) from None
     try:
         return parse_yaml(text)
+    except YamlTooLarge as exc:
+        raise InputError(str(exc), source=source) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

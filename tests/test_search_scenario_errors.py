@@ -217,3 +217,19 @@ def test_validate_builds_the_solver_like_solve(options, words, tmp_path, capsys)
         assert main([*verb, str(path)]) == 2
         err = capsys.readouterr().err
         assert err.startswith(f"error: {path}: solver.options: ") and words in err, err
+
+
+def test_alias_bombs_and_huge_files_are_refused(tmp_path, capsys):
+    lines = ["kind: uav_search", "solver:", "  options:",
+             '    a: &a ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    for prev, name in zip("abcdefgh", "bcdefghi", strict=True):  # 9^9 values from ~1 KB
+        lines.append(f"    {name}: &{name} [{', '.join(['*' + prev] * 9)}]")
+    bomb = tmp_path / "bomb.yaml"
+    bomb.write_text("\n".join(lines) + "\n")
+    assert main(["validate", str(bomb)]) == 2
+    assert "expands to more than 1,000,000 values" in capsys.readouterr().err
+    big = tmp_path / "big.yaml"
+    with big.open("w") as handle:
+        handle.write("kind: uav_search\n# " + "x" * (11 * 2 ** 20) + "\n")
+    assert main(["validate", str(big)]) == 2
+    assert "larger than 10 MB" in capsys.readouterr().err

@@ -16,11 +16,10 @@ from importlib import import_module
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from planopt.errors import InputError
-from planopt.scenario import SCENARIO_DIR, parse_scenario, parse_yaml, read_yaml, scenario_dict
+from planopt.scenario import SCENARIO_DIR, parse_scenario, read_yaml, scenario_dict
 from planopt.solvers import MODELS, solver_info, solver_keys
 
 # Constructor options that set a solver's thread count. Where a solver has one and the suite
@@ -165,9 +164,9 @@ def _scenario_raw(entry: ScenarioEntry, base: Path, field: str) -> tuple[dict, s
         raise InputError(f"no scenario file {entry.scenario!r} (looked beside the suite and"
                          f" among the packaged ones: {packaged})", field=field)
     try:
-        raw = parse_yaml(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise InputError(f"cannot read {path}: {exc}", field=field) from None
+        raw = read_yaml(path)
+    except InputError as exc:  # the suite's error names the entry; the message names the file
+        raise InputError(f"{path}: {exc.problems[0][1]}", field=field) from None
     if not isinstance(raw, dict):
         raise InputError(f"{path} does not hold a scenario mapping", field=field)
     return raw, str(path)
