@@ -158,3 +158,18 @@ def test_no_solver_exceeds_the_optimum_and_plans_are_feasible(solved):
             assert d.objective == w.evaluate(w.choice_of(d.plan)).total
             if d.bound is not None:
                 assert d.gap == pytest.approx(abs(d.bound - d.objective) / abs(d.bound))
+
+
+def test_enumerate_honours_its_time_limit_with_a_valid_bound():
+    scenario = api.load({"kind": "uav_search", "world": {"grid": [12, 12], "uavs": {
+        "radar": 2, "optical": 1}}, "solver": {"horizon": 4}})
+    window = api.make_window(scenario)
+    full = make_solver("enumerate").plan(window)
+    assert full.status == "optimal"
+    hurried = make_solver("enumerate", time_limit=1e-9).plan(window)
+    assert hurried.status == "time_limit"
+    assert hurried.bound >= full.objective >= hurried.objective
+    assert_feasible(window, hurried.plan)
+    for bad in ({"max_plans": 1e18}, {"max_plans": True}, {"max_plans": 0}):
+        with pytest.raises(Exception, match="max_plans must be an integer"):
+            make_solver("enumerate", bad)

@@ -15,6 +15,7 @@ import numpy as np
 
 from planopt.errors import InputError
 from planopt.search.conflicts import NoJointPlan
+from planopt.search.sequential import sequential_plan
 from planopt.search.window import Window
 from planopt.solvers import Decision
 
@@ -39,10 +40,17 @@ class EnumerateSolver:
     kind = "exact"
     model = "uav_search"
 
-    def __init__(self, max_plans: int = 2_000_000):
-        if max_plans < 1:
-            raise ValueError(f"max_plans must be >= 1, got {max_plans}")
-        self.max_plans = int(max_plans)
+    def __init__(self, max_plans: int = 2_000_000, time_limit: float = 60.0):
+        """max_plans: refuse windows with more joint plans; time_limit: seconds a window may
+        take (past it, the best plan scored so far, status ``time_limit``, with a valid
+        bound: every UAV's best own terms plus every reachable cell's swarm value)."""
+        if isinstance(max_plans, bool) or not isinstance(max_plans, int) or max_plans < 1:
+            raise ValueError(f"max_plans must be an integer >= 1, got {max_plans!r}")
+        if not (isinstance(time_limit, int | float) and 0 < time_limit < float("inf")):
+            raise ValueError(f"time_limit must be a finite number of seconds > 0, got"
+                             f" {time_limit!r}")
+        self.max_plans = max_plans
+        self.time_limit = float(time_limit)
 
     def plan(self, window: Window) -> Decision:
         started = time.perf_counter()
@@ -74,7 +82,12 @@ class EnumerateSolver:
         best_value, best_plan, feasible_plans = -np.inf, None, 0
         grid = np.indices(counts).reshape(n, -1).T if total <= _CHUNK else None
         chunks = [grid] if grid is not None else _chunks(counts)
+        deadline = started + self.time_limit
+        timed_out = False
         for plans in chunks:
+            if time.perf_counter() > deadline:
+                timed_out = True
+                break
             ok = np.ones(len(plans), dtype=bool)
             for (i, j), table in clash.items():
                 ok &= ~table[plans[:, i], plans[:, j]]
@@ -91,11 +104,17 @@ class EnumerateSolver:
             k = int(np.argmax(value))
             if value[k] > best_value:
                 best_value, best_plan = value[k], tuple(int(v) for v in plans[k])
+        info = {"joint_plans": total, "feasible_plans": feasible_plans}
+        if timed_out:
+            bound = float(sum(o.max() for o in own) + swarm.sum())
+            if best_plan is None:  # nothing scored yet: any conflict-free plan
+                best_plan = sequential_plan(window, range(n), lambda i, _union: own[i])
+            return window.decision(best_plan, "time_limit", started=started,
+                                   bound=max(bound, window.evaluate(best_plan).total), info=info)
         if best_plan is None:
             raise NoJointPlan(f"step {window.step}: no conflict-free joint plan exists")
         objective = window.evaluate(best_plan).total
-        return window.decision(best_plan, "optimal", started=started, bound=objective,
-                               info={"joint_plans": total, "feasible_plans": feasible_plans})
+        return window.decision(best_plan, "optimal", started=started, bound=objective, info=info)
 
 
 def _chunks(counts: list[int]):
