@@ -450,7 +450,12 @@ def _pydantic_problems(exc: ValidationError) -> list[tuple[str, str]]:
         path = _field_path(loc)
         # A union reports one error per member; keep the first, most specific one.
         problems.setdefault(path, message)
-    return list(problems.items())
+    # ... and where one member's error is inside the value (prior[3][4]), the others' errors
+    # on the whole value ("should be 'calibrated'") only mislead
+    return [(path, message) for path, message in problems.items()
+            if not any(other != path and (other.startswith(path + ".")
+                                          or other.startswith(path + "["))
+                       for other in problems)]
 
 
 def _set_dotted(raw: dict, dotted: str, value: Any) -> None:

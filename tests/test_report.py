@@ -100,6 +100,10 @@ BAD = [
     ({"seeds": [1, 1], "scenarios": [{"scenario": "uav_search_small"}]}, "(top level)",
      "distinct"),
     ({"scenarios": [{"scenario": "jobshop"}]}, "scenarios[0]", "no solvers for this"),
+    ({"seeds": [], "scenarios": [{"scenario": "uav_search_small"}]}, "seeds",
+     "at least 1 item"),
+    ({"seeds": -1, "scenarios": [{"scenario": "uav_search_small"}]}, "seeds",
+     "greater than or equal to 1"),
     ({"scenarios": [{"scenario": "uav_search_small", "baseline": "sweep"}]},
      "scenarios[0].baseline", "no solver labelled 'sweep'"),
     ({"scenarios": [{"scenario": "uav_search_small", "solvers": [

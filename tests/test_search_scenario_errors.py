@@ -233,3 +233,14 @@ def test_alias_bombs_and_huge_files_are_refused(tmp_path, capsys):
         handle.write("kind: uav_search\n# " + "x" * (11 * 2 ** 20) + "\n")
     assert main(["validate", str(big)]) == 2
     assert "larger than 10 MB" in capsys.readouterr().err
+
+
+def test_a_bad_cell_of_a_prior_map_is_one_line_naming_the_cell(tmp_path, capsys):
+    rows = [[0.5] * 10 for _ in range(10)]
+    rows[3][4] = 1.5
+    path = tmp_path / "map.yaml"
+    path.write_text(yaml.safe_dump(with_change("world.map.prior", rows)))
+    assert main(["validate", str(path)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines == [f"error: {path}: world.map.prior[3][4]: Input should be less than or equal"
+                     " to 1 (got 1.5)"]

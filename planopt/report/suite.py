@@ -16,7 +16,15 @@ from importlib import import_module
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationError,
+    model_validator,
+)
 
 from planopt.errors import InputError
 from planopt.scenario import SCENARIO_DIR, parse_scenario, read_yaml, scenario_dict
@@ -25,7 +33,12 @@ from planopt.solvers import MODELS, solver_info, solver_keys
 # Constructor options that set a solver's thread count. Where a solver has one and the suite
 # leaves it unset, each run gets 1: runs already fill every core, one per worker.
 THREAD_OPTIONS = ("workers", "num_workers", "threads")
-SeedList = list[Annotated[int, Field(ge=0)]]
+SeedList = Annotated[list[Annotated[int, Field(ge=0)]], Field(min_length=1)]
+# a count (seeds 0..n-1) or a list of seeds; told apart by the input, so an error speaks of
+# the form the user wrote
+Seeds = Annotated[
+    Annotated[Annotated[int, Field(ge=1)], Tag("Count")] | Annotated[SeedList, Tag("List")],
+    Discriminator(lambda v: "List" if isinstance(v, list) else "Count")]
 
 
 class _Spec(BaseModel):
@@ -56,7 +69,7 @@ class ScenarioEntry(_Spec):
                                       description="dotted keys, as `planopt solve` flags")
     solvers: SolverList | None = None
     exclude: list[str] = Field(default_factory=list, description="names dropped from `all`")
-    seeds: Annotated[int, Field(ge=1)] | SeedList | None = None
+    seeds: Seeds | None = None
     baseline: str | list[str] | None = Field(
         None, description="solver label(s) the report takes paired differences (same seeds)"
                           " against, one table each")
@@ -76,7 +89,7 @@ class SuiteSpec(_Spec):
     name: str
     title: str | None = None
     description: str | None = None
-    seeds: Annotated[int, Field(ge=1)] | SeedList = 3
+    seeds: Seeds = 3
     solvers: dict[Literal["uav_search", "robot_assignment"], SolverList] = Field(
         default_factory=dict)
     scenarios: list[ScenarioEntry] = Field(min_length=1)
