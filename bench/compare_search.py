@@ -12,12 +12,11 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import print_table  # noqa: E402
 
-from planopt.scenario import DEFAULT_SCENARIO, load_scenario  # noqa: E402
+from planopt.scenario import DEFAULT_SCENARIO, load_scenario, parse_set_pairs  # noqa: E402
 from planopt.search.episode import run_episode  # noqa: E402
 
 SOLVERS = ["greedy", "greedy-no-potential", "greedy-no-coordination", "greedy-no-pheromone",
@@ -48,7 +47,7 @@ def main(argv=None) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="scenario override, e.g. world.map.confirm=0.99")
     args = parser.parse_args(argv or [])
-    overrides = {k: yaml.safe_load(v) for k, v in (s.split("=", 1) for s in args.set)}
+    overrides = parse_set_pairs(args.set)
     solvers = args.solvers.split(",")
     jobs = [(args.scenario, s, seed, overrides) for s in solvers for seed in range(args.seeds)]
     with ProcessPoolExecutor(args.jobs) as pool:

@@ -15,9 +15,8 @@ import argparse
 import time
 
 import numpy as np
-import yaml
 
-from planopt.scenario import load_scenario
+from planopt.scenario import load_scenario, parse_set_pairs
 from planopt.search.episode import run_episode
 from planopt.solvers import make_solver
 
@@ -62,7 +61,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="scenario override, e.g. objective.mode=paper")
     args = parser.parse_args(argv)
-    extra = {k: yaml.safe_load(v) for k, v in (s.split("=", 1) for s in args.set)}
+    extra = parse_set_pairs(args.set)
     rows = []
     for seed in range(args.first_seed, args.first_seed + args.seeds):
         overrides = {**extra, "seed": seed, "steps": args.steps,

@@ -17,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import median_time, print_table  # noqa: E402
 
 from planopt.scenario import DEFAULT_SCENARIO, load_scenario, parse_scenario  # noqa: E402
-from planopt.search.episode import make_belief, run_episode, window_at  # noqa: E402
+from planopt.search.episode import advance, make_belief, run_episode, window_at  # noqa: E402
 from planopt.search.params import SearchParams  # noqa: E402
 from planopt.search.paths import feasible_paths  # noqa: E402
 from planopt.search.world import World  # noqa: E402
@@ -59,9 +59,7 @@ def greedy_decision_ms(horizon: int, decisions: int, mode: str = "confirm"
         t2 = time.perf_counter()
         build.append(t1 - t0)
         plan.append(t2 - t1)
-        seen = world.step(np.array([cells[0] for cells in decision.plan]))
-        if belief is not None:
-            belief.update(seen)
+        advance(world, decision, belief)
     return 1e3 * statistics.median(build), 1e3 * statistics.median(plan), \
         max(window.path_counts())
 

@@ -30,7 +30,9 @@ def model_module(kind: str):
 def _overrides(args: argparse.Namespace):
     """CLI flags override the file; ``--steps`` means each model's own episode length."""
 
-    pairs = _set_pairs(getattr(args, "set", None) or [])
+    from planopt.scenario import parse_set_pairs
+
+    pairs = parse_set_pairs(getattr(args, "set", None) or [])
 
     def for_kind(kind: str) -> dict:
         out = dict(pairs)
@@ -45,24 +47,6 @@ def _overrides(args: argparse.Namespace):
         return out
 
     return for_kind
-
-
-def _set_pairs(items: list[str]) -> dict:
-    """``--set KEY=VALUE`` flags as dotted overrides, each VALUE read as YAML (so ``5``,
-    ``paper``, ``[1, 2]`` are a number, a word, a list)."""
-    import yaml
-
-    out = {}
-    for item in items:
-        key, eq, text = item.partition("=")
-        if not eq or not key.strip():
-            raise InputError(f"{item!r} is not KEY=VALUE (e.g. objective.mode=paper)",
-                             field="--set")
-        try:
-            out[key.strip()] = yaml.safe_load(text)
-        except yaml.YAMLError:
-            raise InputError(f"{item!r}: the value is not valid YAML", field="--set") from None
-    return out
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
@@ -109,12 +93,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from planopt.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    # build the solver as solve does before its first step: its options are checked there
-    builder = {"uav_search": ("planopt.search.episode", "make_search_solver"),
-               "robot_assignment": ("planopt.assign.episode", "make_assign_solver")}
-    module, name = builder[scenario.kind]
-    try:
-        getattr(importlib.import_module(module), name)(scenario)
+    try:  # build the solver as solve does before its first step: its options are checked there
+        model_module(scenario.kind).make_scenario_solver(scenario)
     except InputError as exc:
         raise (exc if exc.source else exc.with_source(args.scenario or "scenario")) from None
     print(f"ok: {args.scenario or 'default scenario'}: {scenario.kind} '{scenario.name}',"

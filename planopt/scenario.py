@@ -470,6 +470,22 @@ def _set_dotted(raw: dict, dotted: str, value: Any) -> None:
     node[keys[-1]] = value
 
 
+def parse_set_pairs(items: list[str]) -> dict[str, Any]:
+    """``--set KEY=VALUE`` flags as dotted overrides, each VALUE read as YAML (so ``5``,
+    ``paper``, ``[1, 2]`` are a number, a word, a list)."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        if not eq or not key.strip():
+            raise InputError(f"{item!r} is not KEY=VALUE (e.g. objective.mode=paper)",
+                             field="--set")
+        try:
+            out[key.strip()] = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise InputError(f"{item!r}: the value is not valid YAML", field="--set") from None
+    return out
+
+
 def parse_scenario(raw: Any, source: str = "<scenario>",
                    overrides: Mapping[str, Any] | Callable | None = None) -> Scenario:
     """Validate a scenario mapping (as read from YAML), with dotted-key overrides applied."""

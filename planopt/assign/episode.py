@@ -41,7 +41,7 @@ METRICS = {
 }
 
 
-def make_assign_solver(scenario: RobotAssignmentScenario) -> Solver:
+def make_scenario_solver(scenario: RobotAssignmentScenario) -> Solver:
     return make_solver(scenario.solver.name, scenario.solver.options, model=MODEL,
                        time_limit=scenario.solver.time_limit, seed=scenario.seed)
 
@@ -65,7 +65,7 @@ def run_episodes(scenario: RobotAssignmentScenario, solver: Solver | None = None
                  tracker: Tracker = NULL_TRACKER) -> RunResult:
     """Simulate ``scenario.episodes`` episodes of ``world.steps`` steps with the solver."""
     started = time.perf_counter()
-    solver = solver or make_assign_solver(scenario)
+    solver = solver or make_scenario_solver(scenario)
     world = scenario.world
     episodes, steps = scenario.episodes, world.steps
     env = JobShopEnv(world, batch=episodes, seed=scenario.seed)

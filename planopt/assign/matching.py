@@ -36,11 +36,6 @@ class Matching:
     method: str
     solve_s: float
 
-    def to_json(self) -> dict:
-        return {"method": self.method, "status": self.status, "value": self.value,
-                "bound": self.bound, "solve_s": self.solve_s,
-                "pairs": [[int(i), int(j)] for i, j in enumerate(self.task) if j >= 0]}
-
 
 def copy_scores(score: np.ndarray, capacity: np.ndarray,
                 copy_weight: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -65,25 +60,25 @@ def match(score: np.ndarray, capacity=None, copy_weight=(1.0,), method: str = "h
     columns, col_task, col_copy = copy_scores(score, capacity, copy_weight)
     task = np.full(n, -1)
     copy = np.full(n, -1)
+    value = 0.0
     if n and columns.shape[1]:
         if method == "hungarian":
             rows, cols = linear_sum_assignment(columns, maximize=True)
         elif method == "milp":
-            rows, cols = _cp_sat(columns, col_task, time_limit)
+            rows, cols = _cp_sat(columns, time_limit)
         else:
             raise ValueError(f"method must be hungarian or milp, got {method!r}")
         made = columns[rows, cols] > 0
         task[rows[made]] = col_task[cols[made]]
         copy[rows[made]] = col_copy[cols[made]]
-    value = float(sum(columns[i, np.flatnonzero((col_task == task[i]) & (col_copy == copy[i]))[0]]
-                      for i in range(n) if task[i] >= 0))
+        value = float(columns[rows[made], cols[made]].sum())
     # CP-SAT optimises the scores rounded to 1/SCORE_SCALE: each made pair may be off by half
     slack = 0.0 if method == "hungarian" else n * 0.5 / SCORE_SCALE
     return Matching(task=task, copy=copy, value=value, bound=value + slack, status="optimal",
                     method=method, solve_s=time.perf_counter() - started)
 
 
-def _cp_sat(columns: np.ndarray, col_task: np.ndarray, time_limit: float):
+def _cp_sat(columns: np.ndarray, time_limit: float):
     """The copy-column assignment as a CP-SAT model; returns matched (rows, columns)."""
     from ortools.sat.python import cp_model
 

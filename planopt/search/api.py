@@ -98,7 +98,7 @@ def states_along(scenario: UavSearchScenario | str | Path | dict | None = None,
                  steps: int | None = None) -> Iterator[SearchState]:
     """States every ``every`` steps of an episode flown by ``solver`` (first move of each
     plan), from step 0 up to ``steps`` (default: the scenario's length)."""
-    from planopt.search.episode import make_belief, plan_step, window_at
+    from planopt.search.episode import advance, make_belief, plan_step, window_at
     from planopt.solvers import solver_info
 
     scenario = load(scenario)
@@ -111,7 +111,5 @@ def states_along(scenario: UavSearchScenario | str | Path | dict | None = None,
     for t in range(steps if steps is not None else scenario.steps):
         if t % every == 0:
             yield SearchState.from_world(world, None if belief is None else belief.p)
-        decision = plan_step(planner, window_at(world, scenario, belief), world, kind)
-        seen = world.step(np.array([cells[0] for cells in decision.plan]))
-        if belief is not None:
-            belief.update(seen)
+        advance(world, plan_step(planner, window_at(world, scenario, belief), world, kind),
+                belief)

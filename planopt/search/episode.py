@@ -14,12 +14,13 @@ from planopt.scenario import UavSearchScenario, scenario_dict
 from planopt.search.belief import PlanningBelief
 from planopt.search.conflicts import NoJointPlan, plan_conflicts
 from planopt.search.params import SearchParams
+from planopt.search.plot import capture_curve
 from planopt.search.window import Window, build_window
 from planopt.search.world import World
 from planopt.solvers import Solver, make_solver, solver_info
 
 
-def make_search_solver(scenario: UavSearchScenario) -> Solver:
+def make_scenario_solver(scenario: UavSearchScenario) -> Solver:
     return make_solver(scenario.solver.name, scenario.solver.options,
                        time_limit=scenario.solver.time_limit, seed=scenario.seed)
 
@@ -46,6 +47,13 @@ def plan_step(solver: Solver, window: Window, world: World, kind: str):
     return solver.plan(window)
 
 
+def advance(world: World, decision, belief: PlanningBelief | None = None) -> None:
+    """Fly each plan's first move; the planning belief learns what the world observed."""
+    seen = world.step(np.array([cells[0] for cells in decision.plan]))
+    if belief is not None:
+        belief.update(seen)
+
+
 def miss_diagnosis(world: World) -> dict[str, int]:
     """Targets not captured, by what saw them: never in a footprint, only in footprints of the
     less decisive sensors (radar), or in one of the most decisive (optical: highest
@@ -60,18 +68,13 @@ def miss_diagnosis(world: World) -> dict[str, int]:
             "optical_unconfirmed": int((missed & seen_confirming).sum())}
 
 
-def capture_curve(capture_steps: list[int], steps: int) -> list[int]:
-    """Targets captured by each step 0..steps (steps + 1 counts)."""
-    return np.searchsorted(np.sort(capture_steps), np.arange(steps + 1), side="right").tolist()
-
-
 def run_episode(scenario: UavSearchScenario, solver: Solver | None = None,
                 tracker: Tracker = NULL_TRACKER) -> RunResult:
     """Simulate ``scenario.steps`` steps; at each, the solver plans H steps and the first
     move is flown. Raises RuntimeError if a solver returns an infeasible plan."""
     started = time.perf_counter()
     params = SearchParams.from_scenario(scenario)
-    solver = solver or make_search_solver(scenario)
+    solver = solver or make_scenario_solver(scenario)
     world = World(params, scenario.seed)
     belief = make_belief(params)
     kind = solver_info(solver.name, "uav_search").kind
@@ -95,9 +98,7 @@ def run_episode(scenario: UavSearchScenario, solver: Solver | None = None,
             raise RuntimeError(f"solver {solver.name} returned a plan with conflicts at step"
                                f" {world.t}: {conflicts[:3]}")
         decisions.append(decision.to_json(world.t))
-        seen = world.step(np.array([cells[0] for cells in decision.plan]))
-        if belief is not None:
-            belief.update(seen)
+        advance(world, decision, belief)
         trajectory.append(world.uav_xy.copy())
         tracker.advance(1, f"captured {len(world.events.captures)}"
                            f" false alarms {len(world.events.false_alarms)}")
@@ -113,7 +114,7 @@ def run_episode(scenario: UavSearchScenario, solver: Solver | None = None,
         "false_share": len(world.events.false_alarms) / declared if declared else None,
         "coverage": float(world.observed_ever.mean()),
         "capture_steps": [c[0] for c in captures],
-        "capture_curve": capture_curve([c[0] for c in captures], scenario.steps),
+        "capture_curve": capture_curve([c[0] for c in captures], scenario.steps).tolist(),
         "mean_time_to_capture": float(np.mean([c[0] for c in captures])) if captures else None,
         "missed": miss_diagnosis(world),
         "mean_objective": float(np.mean([d["objective"] for d in decisions])),

@@ -114,7 +114,6 @@ class World:
         sensor = prm.uav_type[owner[inside]]
         pd, pf = prm.p_detect[sensor], prm.p_false[sensor]
         hits = draws[inside] < np.where(occupied[flat], pd, pf)
-        self._record_views()
         return flat, hits, pd, pf
 
     def _record_views(self) -> None:
@@ -132,6 +131,7 @@ class World:
         """Observe and update the map; returns the observation (see ``observe``)."""
         prm = self.params
         cells, hits, pd, pf = self.observe()
+        self._record_views()
         m = self.infomap
         m.p = bayes_update(m.p, cells, hits, pd, pf)
         m.chi = update_uncertainty(m.chi, cells, pd, prm.tau)
