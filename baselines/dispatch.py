@@ -19,7 +19,7 @@ class NearestSolver:
     """Nearest first: repeatedly match the closest free robot-task pair (ignores priority)."""
 
     name = "nearest"
-    kind = "heuristic"
+    category = "heuristic"
     model = "robot_assignment"
 
     def plan(self, problem: AssignmentProblem):
@@ -46,7 +46,7 @@ class PrioritySolver:
     """Priority first: tasks by falling priority, each takes the nearest free robot."""
 
     name = "priority"
-    kind = "heuristic"
+    category = "heuristic"
     model = "robot_assignment"
 
     def plan(self, problem: AssignmentProblem):

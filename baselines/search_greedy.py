@@ -14,7 +14,7 @@ class GreedySolver:
     """IM-CSPH: UAVs in turn (precise sensors first) take the path of best marginal J."""
 
     name = "greedy"
-    kind = "heuristic"
+    category = "heuristic"
     model = "uav_search"
     use_potential = True
     use_coordination = True

@@ -22,7 +22,7 @@ class OneStepGreedySolver:
     """One-step greedy on V: each UAV takes the next cell whose footprint adds most value."""
 
     name = "greedy1"
-    kind = "heuristic"
+    category = "heuristic"
     model = "uav_search"
 
     def plan(self, window):
@@ -58,7 +58,7 @@ class SweepSolver:
     """Z-shaped lawnmower: one vertical strip per UAV, lanes one footprint apart."""
 
     name = "sweep"
-    kind = "heuristic"
+    category = "heuristic"
     model = "uav_search"
 
     def plan(self, window):
@@ -86,7 +86,7 @@ class RandomSolver:
     """Random conflict-free feasible paths (seeded by the scenario seed and the step)."""
 
     name = "random"
-    kind = "heuristic"
+    category = "heuristic"
     model = "uav_search"
 
     def plan(self, window):

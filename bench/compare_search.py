@@ -17,7 +17,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import print_table  # noqa: E402
 
 from planopt.scenario import DEFAULT_SCENARIO, load_scenario, parse_set_pairs  # noqa: E402
-from planopt.search.episode import run_episode  # noqa: E402
+from planopt.search.episode import run_scenario  # noqa: E402
+from planopt.stats import mean_ci  # noqa: E402
 
 SOLVERS = ["greedy", "greedy-no-potential", "greedy-no-coordination", "greedy-no-pheromone",
            "greedy1", "sweep", "random"]
@@ -26,16 +27,13 @@ SOLVERS = ["greedy", "greedy-no-potential", "greedy-no-coordination", "greedy-no
 def one_run(args: tuple[str, str, int, dict]) -> tuple[str, int, int, int, float]:
     path, solver, seed, overrides = args
     scenario = load_scenario(path, overrides={**overrides, "solver.name": solver, "seed": seed})
-    m = run_episode(scenario).metrics
+    m = run_scenario(scenario).metrics
     return solver, seed, m["targets_captured"], m["false_alarms"], m["coverage"]
 
 
 def ci95(values: np.ndarray) -> float:
-    from scipy import stats
-
-    if len(values) < 2:
-        return float("nan")
-    return float(stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values)))
+    half = mean_ci(values)[1]
+    return float("nan") if half is None else half
 
 
 def main(argv=None) -> None:

@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from planopt.scenario import load_scenario, parse_set_pairs
-from planopt.search.episode import run_episode
+from planopt.search.episode import run_scenario
 from planopt.solvers import make_solver
 
 
@@ -44,7 +44,7 @@ class _GreedyWithGap:
 
 
 def _ci(values) -> str:
-    from planopt.report.stats import mean_ci
+    from planopt.stats import mean_ci
 
     mean, half = mean_ci(list(np.asarray(values, dtype=float)))
     return f"{mean:.2f} ± {half or 0.0:.2f}"
@@ -67,12 +67,12 @@ def main(argv: list[str] | None = None) -> None:
         overrides = {**extra, "seed": seed, "steps": args.steps,
                      "solver.time_limit": args.time_limit, "solver.horizon": args.horizon}
         started = time.perf_counter()
-        milp_run = run_episode(load_scenario(None, overrides={**overrides, "solver.name": "milp",
+        milp_run = run_scenario(load_scenario(None, overrides={**overrides, "solver.name": "milp",
                                                               "solver.options":
                                                                   {"workers": args.workers}}))
         milp_s = time.perf_counter() - started
         greedy = _GreedyWithGap(args.time_limit, args.workers)
-        greedy_run = run_episode(load_scenario(None, overrides=overrides), solver=greedy)
+        greedy_run = run_scenario(load_scenario(None, overrides=overrides), solver=greedy)
         milp_status = [d["status"] for d in milp_run.decisions]
         rows.append({
             "seed": seed,

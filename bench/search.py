@@ -17,11 +17,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import median_time, print_table  # noqa: E402
 
 from planopt.scenario import DEFAULT_SCENARIO, load_scenario, parse_scenario  # noqa: E402
-from planopt.search.episode import advance, make_belief, run_episode, window_at  # noqa: E402
+from planopt.search.api import search_solver  # noqa: E402
+from planopt.search.episode import advance, make_belief, run_scenario, window_at  # noqa: E402
 from planopt.search.params import SearchParams  # noqa: E402
 from planopt.search.paths import feasible_paths  # noqa: E402
 from planopt.search.world import World  # noqa: E402
-from planopt.solvers import make_solver  # noqa: E402
 
 
 def world_step_ms(repeats: int) -> float:
@@ -49,7 +49,7 @@ def greedy_decision_ms(horizon: int, decisions: int, mode: str = "confirm"
     params = SearchParams.from_scenario(scenario)
     world = World(params, 0)
     belief = make_belief(params)
-    solver = make_solver("greedy")
+    solver = search_solver("greedy")
     build, plan = [], []
     for _ in range(decisions):
         t0 = time.perf_counter()
@@ -78,7 +78,7 @@ def main(argv=None) -> None:
                          " window + plan", f"{build + plan:.2f} ms ({build:.2f} + {plan:.2f})",
                          target])
     scenario = load_scenario(DEFAULT_SCENARIO)
-    episode = median_time(lambda: run_episode(scenario), args.repeats, warmup=0)
+    episode = median_time(lambda: run_scenario(scenario), args.repeats, warmup=0)
     rows.append(["default episode end to end (50x50, 8 UAVs, 200 steps, cue-confirm greedy"
                  " H=4)", f"{episode:.2f} s", "<= 2 s"])
     print_table("planopt bench search (medians)", ["what", "median", "target"], rows)

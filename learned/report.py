@@ -45,13 +45,10 @@ def read_runs(runs: Path) -> dict[str, dict[int, list[dict[str, float]]]]:
 
 def mean_band(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Mean over seeds (axis 0) and the half-width of its 95 % CI (Student t)."""
-    from scipy import stats
+    from planopt.stats import band
 
-    k = curves.shape[0]
-    mean = curves.mean(0)
-    if k < 2:
-        return mean, np.zeros_like(mean)
-    return mean, stats.t.ppf(0.975, k - 1) * curves.std(0, ddof=1) / np.sqrt(k)
+    mean, _, high = band(curves)
+    return mean, high - mean
 
 
 def curves(runs: Path, out: Path) -> dict:
@@ -156,21 +153,21 @@ def hungarian_reference(episodes: int = 200, seed: int = 1_000_003) -> float:
     """Mean return of hungarian + controller on the training runs' evaluation episodes
     (the runner seeds its env with the scenario seed, as ``evaluate`` does with
     ``Config.eval_seed``, so the states are the same)."""
-    from planopt.assign.episode import run_episodes
+    from planopt.assign.episode import run_scenario
     from planopt.scenario import load_scenario
 
     base = Path(__file__).resolve().parent.parent / "planopt" / "scenarios" / "jobshop.yaml"
     scenario = load_scenario(base, overrides={"solver.name": "hungarian",
                                               "episodes": episodes, "seed": seed})
-    return float(run_episodes(scenario).metrics["episode_return"])
+    return float(run_scenario(scenario).metrics["episode_return"])
 
 
 def quality(checkpoints: list[str], out: Path, episodes: int, seed: int,
             reassign_every: int) -> list[dict]:
-    """Each checkpoint (and decoding) through ``planopt.assign.episode.run_episodes``."""
+    """Each checkpoint (and decoding) through ``planopt.assign.episode.run_scenario``."""
     import torch
 
-    from planopt.assign.episode import run_episodes
+    from planopt.assign.episode import run_scenario
     from planopt.scenario import load_scenario
 
     torch.set_num_threads(1)
@@ -180,7 +177,7 @@ def quality(checkpoints: list[str], out: Path, episodes: int, seed: int,
         scenario = load_scenario(base, overrides={
             "solver.name": name, "solver.options": options, "episodes": episodes,
             "seed": seed, "solver.reassign_every": reassign_every})
-        m = run_episodes(scenario).metrics
+        m = run_scenario(scenario).metrics
         return {k: m[k] for k in ("episode_return", "optimal_assignment_rate",
                                   "assignment_gap", "assignment_cost", "collisions",
                                   "penalties")}

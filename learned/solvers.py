@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from planopt.errors import InputError
+from learned import require_torch
+from planopt.errors import InputError, OptionError
 
 CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
 FORMAT = "planopt.learned/1"
@@ -33,7 +34,7 @@ def load_checkpoint(path: str | Path, algorithm: str) -> dict[str, Any]:
         raise InputError(f"checkpoint {path} not found; train one with `planopt train"
                          f" {algorithm} --out DIR` and pass checkpoint: DIR/policy.pt",
                          field=FIELD)
-    import torch
+    torch = require_torch("solver.name")
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many kinds for a bad file
@@ -48,12 +49,13 @@ def load_checkpoint(path: str | Path, algorithm: str) -> dict[str, Any]:
 
 
 class _LearnedSolver:
-    kind: ClassVar[str] = "learned"
+    category: ClassVar[str] = "learned"
     model: ClassVar[str] = "robot_assignment"
     name: ClassVar[str]
 
-    def __init__(self, checkpoint: str | None = None, decode: str | None = None,
-                 actor: str = "policy"):
+    def __init__(self, checkpoint: str | None = None,
+                 decode: Literal["argmax", "hungarian"] | None = None,
+                 actor: Literal["policy", "controller"] = "policy"):
         """``checkpoint``: a policy.pt (default: the committed one); ``decode``: argmax
         (paper) or hungarian (conflict-free), default the one it was trained with;
         ``actor``: ``policy`` (the trained actors drive) or ``controller`` (ours: only the
@@ -72,15 +74,11 @@ class _LearnedSolver:
         except (KeyError, TypeError, ValueError, RuntimeError) as exc:
             raise InputError(f"checkpoint {self.checkpoint} does not fit this planopt"
                              f" ({type(exc).__name__}: {exc})", field=FIELD) from None
-        if decode is not None and decode not in ("argmax", "hungarian"):
-            raise ValueError(f"decode must be argmax or hungarian, got {decode!r}")
         self.decode = decode or config.decode
-        if actor not in ("policy", "controller"):
-            raise ValueError(f"actor must be policy or controller, got {actor!r}")
         if actor == "controller":
             if self._learner.scheduler is None:
-                raise ValueError("actor: controller needs an assignment; plain MADDPG makes"
-                                 " none")
+                raise OptionError("actor", "controller needs an assignment; plain MADDPG makes"
+                                  " none")
             # The episode runner drives a solver without ``act`` by its controller.
             self.act = None
         self.trained = data.get("trained", {})

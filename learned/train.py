@@ -246,9 +246,11 @@ def build_config(algorithm: str, args: argparse.Namespace):
 
 
 def main(algorithm: str, argv: list[str]) -> int:
+    from learned import require_torch
     from planopt.errors import InputError
     from planopt.scenario import AssignWorldSpec, load_scenario
 
+    require_torch("train")
     args = _parser(algorithm).parse_args(argv)
     config = build_config(algorithm, args)
     out = Path(args.out or f"runs/{algorithm}-seed{config.seed}")

@@ -7,7 +7,6 @@ traceback), 1 internal error, 130 interrupted.
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -15,21 +14,16 @@ from pathlib import Path
 from planopt import __version__
 from planopt.errors import InputError
 
-# Each model's module exposes run_scenario(scenario, quiet) -> RunResult,
-# summary_rows(result) -> [(label, value)] and plot_result(result, path).
-MODEL_MODULES = {"uav_search": "planopt.search.episode",
-                 "robot_assignment": "planopt.assign.episode"}
+MODEL_NAMES = ("uav_search", "robot_assignment")
+
 TRAINER_GROUP = "planopt.trainers"
 BENCH_DIR = Path(__file__).resolve().parent.parent / "bench"
-
-
-def model_module(kind: str):
-    return importlib.import_module(MODEL_MODULES[kind])
 
 
 def _overrides(args: argparse.Namespace):
     """CLI flags override the file; ``--steps`` means each model's own episode length."""
 
+    from planopt.api import model_module
     from planopt.scenario import parse_set_pairs
 
     pairs = parse_set_pairs(getattr(args, "set", None) or [])
@@ -42,8 +36,8 @@ def _overrides(args: argparse.Namespace):
             out["seed"] = args.seed
         if args.time_limit is not None:
             out["solver.time_limit"] = args.time_limit
-        if args.steps is not None:
-            out["steps" if kind == "uav_search" else "world.steps"] = args.steps
+        if args.steps is not None and kind in MODEL_NAMES:
+            out[model_module(kind).STEPS_FIELD] = args.steps
         return out
 
     return for_kind
@@ -53,8 +47,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
+    from planopt import api
     from planopt.results import check_output, publish, staged_path, write_result
-    from planopt.scenario import load_scenario
 
     # every output target is checked before the run, so a long run never ends in a traceback
     targets = {flag: check_output(path, args.force, flag, suffix)
@@ -62,19 +56,18 @@ def cmd_solve(args: argparse.Namespace) -> int:
                                           (args.plot, "--plot", ".png")) if path is not None}
     if len(targets) == 2 and targets["--out"].resolve() == targets["--plot"].resolve():
         raise InputError("--out and --plot name the same file", field="--plot")
-    scenario = load_scenario(args.scenario, overrides=_overrides(args))
-    module = model_module(scenario.kind)
+    scenario = _load(args.scenario, overrides=_overrides(args))
     try:
-        result = module.run_scenario(scenario, quiet=args.quiet)
-    except InputError as exc:  # e.g. a solver option: name the file it came from
+        result = api.solve(scenario, progress=not args.quiet)
+    except InputError as exc:  # e.g. a checkpoint's contents: name the file it came from
         raise (exc if exc.source else exc.with_source(args.scenario or "scenario")) from None
     console = Console()
     if not args.quiet:
-        table = Table(title=f"{scenario.kind} '{scenario.name}': solver {result.solver['name']},"
+        table = Table(title=f"{scenario.kind} '{scenario.name}': solver {result.solver.name},"
                       f" seed {result.seed}")
         table.add_column("metric")
         table.add_column("value", justify="right")
-        for label, value in module.summary_rows(result):
+        for label, value in result.summary_rows():
             table.add_row(label, value)
         console.print(table)
     for flag, target in targets.items():
@@ -82,19 +75,28 @@ def cmd_solve(args: argparse.Namespace) -> int:
         if flag == "--out":
             write_result(result, staged)
         else:
-            module.plot_result(result, staged)
+            api.plot(result, staged)
         publish(staged, target, args.force, flag)
         if not args.quiet:
             console.print(f"wrote {target}")
     return 0
 
 
-def cmd_validate(args: argparse.Namespace) -> int:
+def _load(path: str | None, overrides=None):
+    """``planopt.load`` of a CLI path (None: the packaged default), overrides by kind."""
+    from planopt import api
     from planopt.scenario import load_scenario
 
-    scenario = load_scenario(args.scenario)
-    try:  # build the solver as solve does before its first step: its options are checked there
-        model_module(scenario.kind).make_scenario_solver(scenario)
+    schema_only = load_scenario(path, overrides=overrides)  # the kind decides --steps
+    return api.load(schema_only, source=path or "default scenario")
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from planopt import api
+
+    scenario = _load(args.scenario)
+    try:  # build the solver as solve does before its first step (a checkpoint is read)
+        api.model_module(scenario.kind).make_scenario_solver(scenario)
     except InputError as exc:
         raise (exc if exc.source else exc.with_source(args.scenario or "scenario")) from None
     print(f"ok: {args.scenario or 'default scenario'}: {scenario.kind} '{scenario.name}',"
@@ -103,18 +105,24 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_solvers(args: argparse.Namespace) -> int:
-    from rich.console import Console
-    from rich.table import Table
+    import json
 
     from planopt.solvers import solver_info, solver_keys
 
-    table = Table(title="registered solvers (entry-point group planopt.solvers)")
-    for column in ("name", "kind", "model", "what it is"):
-        table.add_column(column)
-    infos = sorted((solver_info(n, m) for n, m in solver_keys()),
-                   key=lambda i: (i.model, i.kind))
+    infos = sorted((solver_info(name, model) for model, name in solver_keys()),
+                   key=lambda i: (i.model, i.category, i.name))
+    if args.json:
+        print(json.dumps([info.to_json() for info in infos], indent=2))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title="registered solvers (options and types: planopt solvers --json)")
+    for column in ("name", "category", "model"):  # what users type is never cut
+        table.add_column(column, no_wrap=True)
+    table.add_column("what it is")
     for info in infos:
-        table.add_row(info.name, info.kind, info.model, info.summary)
+        table.add_row(info.name, info.category, info.model, info.summary)
     Console().print(table)
     return 0
 
@@ -192,7 +200,13 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_argument("scenario", nargs="?")
     validate.set_defaults(func=cmd_validate)
 
-    solvers = sub.add_parser("solvers", help="list registered solvers")
+    solvers = sub.add_parser("solvers", help="list registered solvers",
+                             description="List the registered solvers: name, category"
+                                         " (exact, relaxed, heuristic, learned, reference),"
+                                         " model, options with their types and defaults.")
+    solvers.add_argument("--json", action="store_true",
+                         help="print a JSON list (name, category, model, target, summary,"
+                              " options: {name: {type, default}})")
     solvers.set_defaults(func=cmd_solvers)
 
     train = sub.add_parser("train", help="train a learned policy (att-sched, maddpg)",

@@ -30,3 +30,12 @@ class InputError(Exception):
 
     def with_source(self, source: str) -> InputError:
         return InputError("", source=source, problems=self.problems)
+
+
+class OptionError(InputError):
+    """A solver option that its type and range allow but the solver cannot use (e.g. a
+    ``hint`` naming a solver of another model); raised by a solver's constructor."""
+
+    def __init__(self, option: str, message: str):
+        self.option = option
+        super().__init__(message, field=f"solver.options.{option}")

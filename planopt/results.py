@@ -1,59 +1,145 @@
-"""Result records (schema planopt.result/1), the atomic JSON writer and the console summary."""
+"""Result records (schema planopt.result/2), the atomic JSON writer and the console summary."""
 
 from __future__ import annotations
 
 import json
 import os
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from planopt import __version__
 from planopt.errors import InputError
+from planopt.solvers import Decision
 
-SCHEMA = "planopt.result/1"
+# /2: the solver's category is "category" (was "kind", which now means only the model)
+SCHEMA = "planopt.result/2"
+
+
+class Metrics(Protocol):
+    """A model's metrics: a frozen dataclass (``planopt.search.metrics.SearchMetrics``,
+    ``planopt.assign.metrics.AssignmentMetrics``)."""
+
+    def to_json(self) -> dict[str, Any]: ...
+
+    def summary_rows(self) -> list[tuple[str, str]]: ...
 
 
 @dataclass(frozen=True)
-class RunResult:
-    """One scenario run by one solver with one seed (DESIGN section 2, Result JSON)."""
+class DecisionRecord:
+    """One decision of a run: the solver's ``Decision`` at ``step`` (and, for
+    robot_assignment, in ``episode``)."""
 
-    kind: str
+    step: int
+    sense: str
+    objective: float
+    status: str
+    plan: Any
+    bound: float | None = None
+    gap: float | None = None
+    solve_s: float = 0.0
+    info: dict | None = None
+    episode: int | None = None
+
+    @classmethod
+    def of(cls, decision: Decision, step: int, episode: int | None = None) -> DecisionRecord:
+        return cls(step=step, sense=decision.sense, objective=decision.objective,
+                   status=decision.status, plan=decision.plan, bound=decision.bound,
+                   gap=decision.gap, solve_s=decision.solve_s, info=decision.info,
+                   episode=episode)
+
+    def to_json(self) -> dict[str, Any]:
+        out = {"step": self.step, "sense": self.sense, "objective": self.objective,
+               "bound": self.bound, "gap": self.gap, "status": self.status,
+               "solve_s": self.solve_s, "plan": self.plan}
+        if self.info:
+            out["info"] = self.info
+        if self.episode is not None:
+            out["episode"] = self.episode
+        return out
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Wall time of the run and the median / largest decision time, seconds."""
+
+    total_s: float
+    decision_median_s: float
+    decision_max_s: float
+
+    @classmethod
+    def of(cls, decisions: Sequence[DecisionRecord], total_s: float) -> Timing:
+        times = [d.solve_s for d in decisions] or [0.0]
+        return cls(total_s, float(np.median(times)), float(np.max(times)))
+
+    def to_json(self) -> dict[str, Any]:
+        return {"total_s": self.total_s,
+                "decision_s": {"median": self.decision_median_s, "max": self.decision_max_s}}
+
+
+@dataclass(frozen=True)
+class SolverRecord:
+    name: str
+    category: str
+    options: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Result:
+    """One scenario run by one solver with one seed: what ``planopt.solve`` returns.
+
+    ``model`` is the scenario's kind; ``scenario`` the validated scenario with defaults
+    filled in; ``metrics`` the model's metrics dataclass; ``trace`` plot data (trajectories,
+    final maps), not written to JSON.
+    """
+
+    model: str
     scenario: dict[str, Any]
-    solver: dict[str, Any]
+    solver: SolverRecord
     seed: int
-    metrics: dict[str, Any]
-    decisions: list[dict[str, Any]]
-    timing: dict[str, Any]
-    # Model-specific data for plots (trajectories, final maps); not written to JSON.
+    metrics: Metrics
+    decisions: tuple[DecisionRecord, ...]
+    timing: Timing
     trace: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     def to_json(self) -> dict[str, Any]:
-        return {"schema": SCHEMA, "planopt_version": __version__, "kind": self.kind,
-                "scenario": self.scenario, "solver": self.solver, "seed": self.seed,
-                "metrics": self.metrics, "decisions": self.decisions, "timing": self.timing}
+        """The planopt.result/2 record (README, "Result JSON")."""
+        return {"schema": SCHEMA, "planopt_version": __version__, "kind": self.model,
+                "scenario": self.scenario,
+                "solver": {"name": self.solver.name, "category": self.solver.category,
+                           "options": self.solver.options},
+                "seed": self.seed, "metrics": self.metrics.to_json(),
+                "decisions": [d.to_json() for d in self.decisions],
+                "timing": self.timing.to_json()}
+
+    def summary_rows(self) -> list[tuple[str, str]]:
+        """(label, value) rows: the model's metrics, then decisions and times."""
+        return self.metrics.summary_rows() + timing_rows(self)
+
+    def summary(self) -> str:
+        """The summary as plain text, one ``label: value`` line each."""
+        rows = self.summary_rows()
+        width = max(len(label) for label, _ in rows)
+        head = f"{self.model} '{self.scenario.get('name')}': solver {self.solver.name}," \
+               f" seed {self.seed}"
+        return "\n".join([head] + [f"  {label:<{width}}  {value}" for label, value in rows])
 
 
-def decision_timing(decisions: list[dict[str, Any]], total_s: float) -> dict[str, Any]:
-    times = [d["solve_s"] for d in decisions] or [0.0]
-    return {"total_s": total_s,
-            "decision_s": {"median": float(np.median(times)), "max": float(np.max(times))}}
-
-
-def timing_rows(result: RunResult) -> list[tuple[str, str]]:
+def timing_rows(result: Result) -> list[tuple[str, str]]:
     """The summary-table rows every model shows: decisions with their statuses, times."""
     statuses: dict[str, int] = {}
     for d in result.decisions:
-        statuses[d["status"]] = statuses.get(d["status"], 0) + 1
+        statuses[d.status] = statuses.get(d.status, 0) + 1
     listed = ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))
     return [("decisions", f"{len(result.decisions)} ({listed})"),
             ("decision time median / max",
-             f"{1e3 * result.timing['decision_s']['median']:.2f} /"
-             f" {1e3 * result.timing['decision_s']['max']:.2f} ms"),
-            ("wall time", f"{result.timing['total_s']:.2f} s")]
+             f"{1e3 * result.timing.decision_median_s:.2f} /"
+             f" {1e3 * result.timing.decision_max_s:.2f} ms"),
+            ("wall time", f"{result.timing.total_s:.2f} s")]
 
 
 def save_figure(fig, path: str | Path, dpi: int = 110) -> None:
@@ -168,5 +254,5 @@ def staged_path(target: Path) -> Path:
     return target.with_name(f".{target.stem}.{os.getpid()}.staged{target.suffix}")
 
 
-def write_result(result: RunResult, path: str | Path) -> None:
+def write_result(result: Result, path: str | Path) -> None:
     atomic_write_bytes(path, dumps(result.to_json()).encode())

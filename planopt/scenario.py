@@ -164,28 +164,9 @@ class SearchWorldSpec(_Spec):
                 seen.setdefault(uav.start, i)
         if total > lx * ly:
             problems.append((("uavs",), f"{total} UAVs do not fit in {lx * ly} cells"))
-        if not problems:
-            problems += self._trapped_starts()
         if problems:
             raise _FieldErrors(problems)
         return self
-
-    def _trapped_starts(self) -> list[tuple[tuple, str]]:
-        """A start (cell, heading) from which no flight stays inside the grid forever."""
-        from planopt.search.grid import HEADING_NAMES, viable_states
-
-        lx, ly = self.grid
-        viable = viable_states((ly, lx), self.max_turn_deg)
-        problems = []
-        for i, uav in enumerate(self.uav_list()):
-            x, y = uav.start
-            if not viable[y, x, uav.heading]:
-                where = ("uavs", i, "heading") if isinstance(self.uavs, list) else ("uavs",)
-                problems.append((where, f"a UAV at {[x, y]} heading "
-                                 f"{HEADING_NAMES[uav.heading]} cannot keep flying inside the"
-                                 f" {lx}x{ly} grid with turns of at most {self.max_turn_deg}"
-                                 " degrees; choose a heading into the grid or a larger grid"))
-        return problems
 
     def uav_list(self) -> list[UavSpec]:
         """The UAVs explicitly; a count per type is spread along the bottom edge, facing N.
@@ -432,7 +413,7 @@ def _clean_loc(loc: tuple) -> tuple:
                                                     "function-after", "tagged-union"}))
 
 
-def _pydantic_problems(exc: ValidationError) -> list[tuple[str, str]]:
+def pydantic_problems(exc: ValidationError) -> list[tuple[str, str]]:
     problems: dict[str, str] = {}
     for err in exc.errors():
         loc = _clean_loc(tuple(err["loc"]))
@@ -488,7 +469,9 @@ def parse_set_pairs(items: list[str]) -> dict[str, Any]:
 
 def parse_scenario(raw: Any, source: str = "<scenario>",
                    overrides: Mapping[str, Any] | Callable | None = None) -> Scenario:
-    """Validate a scenario mapping (as read from YAML), with dotted-key overrides applied."""
+    """Validate a scenario mapping (as read from YAML) against the schema, with dotted-key
+    overrides applied. The schema only: ``planopt.load`` adds the model's and the solver's
+    checks."""
     if not isinstance(raw, dict):
         raise InputError("the file must hold a mapping with a 'kind' key", source=source)
     raw = copy.deepcopy(raw)
@@ -503,19 +486,14 @@ def parse_scenario(raw: Any, source: str = "<scenario>",
     try:
         scenario = SCENARIO_KINDS[kind].model_validate(raw)
     except ValidationError as exc:
-        raise InputError("", source=source, problems=_pydantic_problems(exc)) from None
-    from planopt import solvers  # late: the registry reads entry points
-
-    try:
-        solvers.check_solver(scenario.solver.name, kind)
-    except InputError as exc:
-        raise exc.with_source(source) from None
+        raise InputError("", source=source, problems=pydantic_problems(exc)) from None
     return scenario
 
 
 def load_scenario(path: str | Path | None = None,
                   overrides: Mapping[str, Any] | Callable | None = None) -> Scenario:
-    """Read and validate a scenario file; ``None`` is the packaged default (uav_search)."""
+    """Read a scenario file and validate it against the schema (``parse_scenario``);
+    ``None`` is the packaged default (uav_search)."""
     path = Path(path) if path is not None else DEFAULT_SCENARIO
     return parse_scenario(read_yaml(path), source=str(path), overrides=overrides)
 

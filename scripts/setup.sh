@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Set up planopt in ./.venv (idempotent): the CPU build of torch first where this machine
 # has it on disk, so that the `torch>=2.3` requirement does not pull a CUDA build of
-# several GB, then planopt itself with its test extras.
+# several GB, then planopt itself with the learned and test extras.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
@@ -17,5 +17,5 @@ if ! .venv/bin/python -c "import torch" 2>/dev/null; then
 fi
 # With the optional Ray backend (planopt[ray], for `planopt report --backend ray` and its
 # test); where Ray cannot be installed, without it: that test then skips.
-"${PIP[@]}" install -e ".[test,ray]" \
-  || { echo "setup.sh: installing without Ray" >&2; "${PIP[@]}" install -e ".[test]"; }
+"${PIP[@]}" install -e ".[learned,test,ray]" \
+  || { echo "setup.sh: installing without Ray" >&2; "${PIP[@]}" install -e ".[learned,test]"; }

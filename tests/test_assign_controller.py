@@ -6,7 +6,7 @@ import numpy as np
 
 from planopt.assign.controller import go_to_goal, goals_from_assignment
 from planopt.assign.env import JobShopEnv
-from planopt.assign.episode import run_episodes
+from planopt.assign.episode import run_scenario
 from planopt.scenario import AssignWorldSpec, MachineSpec, parse_scenario
 
 
@@ -68,6 +68,6 @@ def test_a_solver_with_act_drives_the_robots_itself():
 
     scenario = parse_scenario({"kind": "robot_assignment", "episodes": 2,
                                "world": {"steps": 5, "machines_collide": False}})
-    result = run_episodes(scenario, solver=StandStill())
-    assert result.metrics["distance_travelled"] < 1e-9  # only soft-contact drift
-    assert result.metrics["optimal_assignment_rate"] == 1.0
+    result = run_scenario(scenario, solver=StandStill())
+    assert result.metrics.distance_travelled < 1e-9  # only soft-contact drift
+    assert result.metrics.optimal_assignment_rate == 1.0

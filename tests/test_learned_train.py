@@ -67,7 +67,7 @@ def test_save_load_act_gives_the_same_actions(tmp_path, algorithm, solver_cls):
         assert solver_cls(checkpoint=str(tmp_path / "policy.pt"), actor="controller").act is None
     else:
         assert np.all(plans == -1)
-        with pytest.raises(ValueError, match="needs an assignment"):
+        with pytest.raises(InputError, match="solver.options.actor: controller needs an"):
             solver_cls(checkpoint=str(tmp_path / "policy.pt"), actor="controller")
 
 

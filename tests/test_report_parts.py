@@ -5,8 +5,8 @@ import pytest
 
 from planopt.report.cache import RunCache, decode_trace, encode_trace, run_key
 from planopt.report.document import Figure, Heading, Table, to_markdown
-from planopt.report.stats import band, mean_ci, performance_profile
 from planopt.scenario import parse_scenario, scenario_dict
+from planopt.stats import band, mean_ci, performance_profile
 
 
 def _scenario(**overrides):

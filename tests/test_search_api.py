@@ -13,9 +13,9 @@ import pytest
 from planopt.cli import main
 from planopt.errors import InputError
 from planopt.search import api
-from planopt.search.episode import run_episode
+from planopt.search.api import search_solver
+from planopt.search.episode import run_scenario
 from planopt.search.linear_model import build_model
-from planopt.solvers import make_solver
 
 SMALL = "planopt/scenarios/uav_search_small.yaml"
 
@@ -47,9 +47,9 @@ def test_time_limit_holds_and_returns_a_plan(limit):
     window = api.make_window(None, horizon=6)
     wall, cpu = time.perf_counter(), time.process_time()
     build_model(window)
-    make_solver("greedy").plan(window)
+    search_solver("greedy").plan(window)
     setup_wall, setup_cpu = time.perf_counter() - wall, time.process_time() - cpu
-    milp = make_solver("milp", time_limit=limit)  # imports ortools: not the decision's time
+    milp = search_solver("milp", time_limit=limit)  # imports ortools: not the decision's time
     cpu = time.process_time()
     d = milp.plan(window)
     assert time.process_time() - cpu <= 1.1 * limit + 2 * setup_cpu
@@ -63,7 +63,7 @@ def test_time_limit_holds_and_returns_a_plan(limit):
 def test_enumerate_refuses_big_windows():
     window = api.make_window(None, horizon=4)
     with pytest.raises(InputError, match="max_plans=2,000,000"):
-        make_solver("enumerate").plan(window)
+        search_solver("enumerate").plan(window)
 
 
 def test_enumerate_refusal_exits_2(capsys):
@@ -92,21 +92,21 @@ CROWDED = [{"type": t, "start": [x, y], "heading": 2}
 
 @pytest.mark.parametrize("solver", ["milp", "lp", "qp"])
 def test_crowded_episode_is_conflict_free_and_repeatable(small_search, solver):
-    # run_episode itself raises on a plan with a conflict; milp with one worker and time to
+    # run_scenario itself raises on a plan with a conflict; milp with one worker and time to
     # spare is deterministic, so its decisions repeat exactly
     def run():
         scenario = small_search(world__grid=[11, 9], world__uavs=CROWDED, steps=8,
                                 solver__name=solver, solver__horizon=3,
                                 solver__time_limit=20.0)
-        return run_episode(scenario)
+        return run_scenario(scenario)
 
     first = run()
     assert len(first.decisions) == 8
-    assert all(d["bound"] >= d["objective"] for d in first.decisions)
+    assert all(d.bound >= d.objective for d in first.decisions)
     if solver == "milp":
-        assert all(d["status"] == "optimal" for d in first.decisions)
+        assert all(d.status == "optimal" for d in first.decisions)
         again = run()
-        assert [d["plan"] for d in again.decisions] == [d["plan"] for d in first.decisions]
+        assert [d.plan for d in again.decisions] == [d.plan for d in first.decisions]
 
 
 def test_states_carry_the_planning_belief_into_windows():

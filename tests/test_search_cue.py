@@ -11,7 +11,7 @@ import pytest
 from planopt.assign.matching import match
 from planopt.scenario import ConfirmSpec
 from planopt.search import cue
-from planopt.search.episode import run_episode
+from planopt.search.episode import run_scenario
 from planopt.search.grid import spread
 from planopt.search.params import SearchParams
 from planopt.search.paths import path_offsets
@@ -187,31 +187,31 @@ def test_calibrated_prior(small_search):
 
 def test_calibrated_belief_on_a_calibrated_world_changes_nothing(small_search):
     kw = {"objective__mode": "confirm", "steps": 30}
-    own = run_episode(small_search(solver__belief="calibrated", **kw))
-    world = run_episode(small_search(solver__belief="world", **kw))
-    assert [d["plan"] for d in own.decisions] == [d["plan"] for d in world.decisions]
+    own = run_scenario(small_search(solver__belief="calibrated", **kw))
+    world = run_scenario(small_search(solver__belief="world", **kw))
+    assert [d.plan for d in own.decisions] == [d.plan for d in world.decisions]
     assert own.metrics == world.metrics
 
 
 def test_calibrated_belief_at_gray_prior_plans_differently_declares_on_world(small_search):
     kw = {"objective__mode": "confirm", "steps": 40, "world__map__prior": 0.5}
-    own = run_episode(small_search(solver__belief="calibrated", **kw))
-    world = run_episode(small_search(solver__belief="world", **kw))
-    assert [d["plan"] for d in own.decisions] != [d["plan"] for d in world.decisions]
+    own = run_scenario(small_search(solver__belief="calibrated", **kw))
+    world = run_scenario(small_search(solver__belief="world", **kw))
+    assert [d.plan for d in own.decisions] != [d.plan for d in world.decisions]
     for result in (own, world):  # declarations come from the world's gray map: many
         m = result.metrics
-        assert m["targets_captured"] + m["false_alarms"] >= 1
+        assert m.targets_captured + m.false_alarms >= 1
 
 
 def test_metrics_of_an_episode(small_search):
-    result = run_episode(small_search(objective__mode="confirm", steps=60))
-    m = result.metrics
+    result = run_scenario(small_search(objective__mode="confirm", steps=60))
+    m = result.metrics.to_json()
     curve = m["capture_curve"]
     assert len(curve) == 61 and curve[0] == 0 and curve[-1] == m["targets_captured"]
     assert all(b >= a for a, b in zip(curve, curve[1:], strict=False))
     assert sum(m["missed"].values()) == m["targets"] - m["targets_captured"]
     declared = m["targets_captured"] + m["false_alarms"]
     assert m["false_share"] == (m["false_alarms"] / declared if declared else None)
-    infos = [d["info"]["handoff"] for d in result.decisions]
+    infos = [d.info["handoff"] for d in result.decisions]
     assert all(h["status"] == "optimal" for h in infos)
     assert any(h["pairs"] for h in infos)  # suspects were handed off at some point

@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from planopt.errors import InputError
 from planopt.search import api
-from planopt.search.api import SearchState
-from planopt.solvers import make_solver
+from planopt.search.api import SearchState, search_solver
 
 # milp both ways: with its LP stage (which may prove optimality alone) and CP-SAT alone
 SOLVERS = {"milp": ("milp", None), "milp-cpsat": ("milp", {"lp_fixing": False}),
@@ -48,7 +48,7 @@ def tiny_window(seed: int, mode: str = "paper"):
                         s=0.5 * rng.random((ly, lx)))
     window = api.make_window(scenario, state, horizon=horizon, time_limit=10.0)
     try:
-        make_solver("greedy").plan(window)
+        search_solver("greedy").plan(window)
     except RuntimeError:  # e.g. two UAVs whose only moves meet in one cell
         return None
     return window
@@ -96,8 +96,8 @@ def assert_feasible(window, plan) -> None:
 def solved(request):
     out = []
     for w in windows(N_WINDOWS[request.param], request.param):
-        oracle = make_solver("enumerate").plan(w)
-        out.append((w, oracle, {key: make_solver(name, options, time_limit=10.0).plan(w)
+        oracle = search_solver("enumerate").plan(w)
+        out.append((w, oracle, {key: search_solver(name, options, time_limit=10.0).plan(w)
                                 for key, (name, options) in SOLVERS.items()}))
     return out
 
@@ -164,12 +164,13 @@ def test_enumerate_honours_its_time_limit_with_a_valid_bound():
     scenario = api.load({"kind": "uav_search", "world": {"grid": [12, 12], "uavs": {
         "radar": 2, "optical": 1}}, "solver": {"horizon": 4}})
     window = api.make_window(scenario)
-    full = make_solver("enumerate").plan(window)
+    full = search_solver("enumerate").plan(window)
     assert full.status == "optimal"
-    hurried = make_solver("enumerate", time_limit=1e-9).plan(window)
+    hurried = search_solver("enumerate", time_limit=1e-9).plan(window)
     assert hurried.status == "time_limit"
     assert hurried.bound >= full.objective >= hurried.objective
     assert_feasible(window, hurried.plan)
-    for bad in ({"max_plans": 1e18}, {"max_plans": True}, {"max_plans": 0}):
-        with pytest.raises(Exception, match="max_plans must be an integer"):
-            make_solver("enumerate", bad)
+    for bad, words in (({"max_plans": 1e18}, "valid integer"), ({"max_plans": True}, "valid"
+                       " integer"), ({"max_plans": 0}, "greater than or equal to 1")):
+        with pytest.raises(InputError, match=f"solver.options.max_plans: Input should be.*{words}"):
+            search_solver("enumerate", bad)

@@ -7,12 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planopt.search.episode import plan_step, run_episode, window_at
+from planopt.search.episode import plan_step, run_scenario, window_at
 from planopt.search.params import SearchParams
 from planopt.search.world import World
-from planopt.solvers import make_solver, solver_info, solver_keys
+from planopt.solvers import make_solver, solver_info, solver_names
 
-SEARCH_SOLVERS = sorted({n for n, m in solver_keys() if solver_info(n, m).model == "uav_search"})
+SEARCH_SOLVERS = solver_names("uav_search")
 
 
 def twin_worlds(scenario, steps: int, seed: int):
@@ -32,7 +32,7 @@ def twin_worlds(scenario, steps: int, seed: int):
 
 
 def test_oracle_is_the_only_reference_solver():
-    refs = [n for n in SEARCH_SOLVERS if solver_info(n, "uav_search").kind == "reference"]
+    refs = [n for n in SEARCH_SOLVERS if solver_info(n, "uav_search").category == "reference"]
     assert refs == ["oracle"]
 
 
@@ -45,7 +45,7 @@ def test_no_solver_but_the_oracle_reads_hidden_state(small_search, mode):
         world, twin = twin_worlds(scenario, 5 + seed, seed)
         assert not np.array_equal(world.target_xy, twin.target_xy)
         for name in SEARCH_SOLVERS:
-            kind = solver_info(name, "uav_search").kind
+            kind = solver_info(name, "uav_search").category
             plans = [plan_step(make_solver(name, model="uav_search", time_limit=5.0, seed=0),
                                window_at(w, scenario), w, kind).plan for w in (world, twin)]
             if kind == "reference":
@@ -57,11 +57,11 @@ def test_no_solver_but_the_oracle_reads_hidden_state(small_search, mode):
 
 def test_oracle_captures_more_and_sooner_than_greedy(small_search):
     kw = {"steps": 40, "world__targets__count": 4, "world__grid": [16, 16]}
-    oracle = [run_episode(small_search(solver__name="oracle", seed=s, **kw)) for s in range(3)]
-    greedy = [run_episode(small_search(seed=s, **kw)) for s in range(3)]
+    oracle = [run_scenario(small_search(solver__name="oracle", seed=s, **kw)) for s in range(3)]
+    greedy = [run_scenario(small_search(seed=s, **kw)) for s in range(3)]
 
     def found(runs):  # captures weighted by how early they came
-        return sum(kw["steps"] - t for r in runs for t in r.metrics["capture_steps"])
+        return sum(kw["steps"] - t for r in runs for t in r.metrics.capture_steps)
 
     assert found(oracle) > found(greedy)
-    assert oracle[0].solver["kind"] == "reference"
+    assert oracle[0].solver.category == "reference"

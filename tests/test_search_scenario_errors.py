@@ -206,8 +206,8 @@ def test_duplicate_keys_are_bad_yaml(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(("options", "words"), [
-    ({"hint": "hungarian"}, "is for robot_assignment"),
-    ({"hint": ["greedy"]}, "hint must be"),
+    ({"hint": "hungarian"}, "solver.options.hint: 'hungarian' is not a uav_search solver"),
+    ({"hint": ["greedy"]}, "solver.options.hint: Input should be a valid string"),
     ({"depth": 3}, "unknown option 'depth'"),
 ])
 def test_validate_builds_the_solver_like_solve(options, words, tmp_path, capsys):
@@ -216,7 +216,7 @@ def test_validate_builds_the_solver_like_solve(options, words, tmp_path, capsys)
     for verb in (["validate"], ["solve", "--quiet"]):
         assert main([*verb, str(path)]) == 2
         err = capsys.readouterr().err
-        assert err.startswith(f"error: {path}: solver.options: ") and words in err, err
+        assert err.startswith(f"error: {path}: solver.options") and words in err, err
 
 
 def test_alias_bombs_and_huge_files_are_refused(tmp_path, capsys):

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from planopt.search.episode import run_episode
+from planopt.search.episode import run_scenario
 from planopt.search.grid import HEADINGS
 
 HEURISTICS = ["greedy", "greedy-no-potential", "greedy-no-coordination", "greedy-no-pheromone",
@@ -40,10 +40,10 @@ def check_trajectory(traj: np.ndarray, shape, max_turn_steps=1):
 def test_crowded_start_episode_is_conflict_free(small_search, solver):
     scenario = small_search(world__grid=[11, 9], world__uavs=CROWDED, steps=40,
                             solver__name=solver, solver__horizon=3)
-    result = run_episode(scenario)
+    result = run_scenario(scenario)
     check_trajectory(result.trace["trajectory"], (9, 11))
     assert len(result.decisions) == 40
-    assert all(d["status"] == "heuristic" for d in result.decisions)
+    assert all(d.status == "heuristic" for d in result.decisions)
 
 
 def strip_timing(data: dict) -> dict:
@@ -56,28 +56,28 @@ def strip_timing(data: dict) -> dict:
 
 @pytest.mark.parametrize("solver", ["greedy", "random"])
 def test_same_seed_same_json(small_search, solver):
-    a = run_episode(small_search(solver__name=solver, seed=3)).to_json()
-    b = run_episode(small_search(solver__name=solver, seed=3)).to_json()
-    c = run_episode(small_search(solver__name=solver, seed=4)).to_json()
+    a = run_scenario(small_search(solver__name=solver, seed=3)).to_json()
+    b = run_scenario(small_search(solver__name=solver, seed=3)).to_json()
+    c = run_scenario(small_search(solver__name=solver, seed=4)).to_json()
     assert strip_timing(a) == strip_timing(b)
     assert strip_timing(a) != strip_timing(c)
 
 
 def test_greedy_beats_random_on_window_objective(small_search):
-    greedy = run_episode(small_search(steps=15))
-    rand = run_episode(small_search(steps=15, solver__name="random"))
-    assert greedy.metrics["mean_objective"] > rand.metrics["mean_objective"]
+    greedy = run_scenario(small_search(steps=15))
+    rand = run_scenario(small_search(steps=15, solver__name="random"))
+    assert greedy.metrics.mean_objective > rand.metrics.mean_objective
 
 
 def test_greedy_plan_is_best_single_uav_plan_when_alone(small_search):
+    from planopt.search.api import search_solver
     from planopt.search.episode import window_at
     from planopt.search.params import SearchParams
     from planopt.search.world import World
-    from planopt.solvers import make_solver
 
     scenario = small_search(world__uavs=[{"type": "optical", "start": [4, 3]}])
     world = World(SearchParams.from_scenario(scenario), 0)
     window = window_at(world, scenario)
-    decision = make_solver("greedy").plan(window)
+    decision = search_solver("greedy").plan(window)
     best = max(window.evaluate((k,)).total for k in range(len(window.paths[0])))
     assert decision.objective == pytest.approx(best)

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from planopt.search import api
+from planopt.search.api import search_solver
 from planopt.search.fixing import lp_bound
 from planopt.search.linear_model import build_model
-from planopt.solvers import make_solver
 
 
 @pytest.fixture(scope="module")
@@ -31,10 +31,10 @@ def test_model_value_is_the_evaluators_j(small_window):
 
 
 def test_pruning_keeps_the_optimum(small_window):
-    oracle = make_solver("enumerate").plan(small_window)
+    oracle = search_solver("enumerate").plan(small_window)
     model = build_model(small_window)
     assert model.n_paths < sum(small_window.path_counts())
-    milp = make_solver("milp", {"lp_fixing": False}).plan(small_window)
+    milp = search_solver("milp", {"lp_fixing": False}).plan(small_window)
     assert milp.objective == pytest.approx(oracle.objective, rel=1e-12)
 
 
@@ -46,9 +46,9 @@ def test_far_apart_uavs_form_separate_groups():
     w = api.make_window(raw, horizon=3)
     groups = sorted(g.tolist() for g in build_model(w).groups)
     assert groups == [[0, 1], [2]]
-    d = make_solver("milp").plan(w)
+    d = search_solver("milp").plan(w)
     assert d.status == "optimal"
-    assert d.objective == pytest.approx(make_solver("enumerate").plan(w).objective, rel=1e-12)
+    assert d.objective == pytest.approx(search_solver("enumerate").plan(w).objective, rel=1e-12)
 
 
 def test_lp_path_bounds_bound_every_plan(small_window):

@@ -10,36 +10,24 @@ learned policy) drives the robots itself instead.
 from __future__ import annotations
 
 import time
-from typing import Any
 
 import numpy as np
 
 from planopt.assign.controller import go_to_goal, goals_from_assignment
 from planopt.assign.env import MACHINE_RADIUS, ROBOT_RADIUS, JobShopEnv
 from planopt.assign.exact import hungarian_assignment
+from planopt.assign.metrics import AssignmentMetrics
 from planopt.assign.problem import problem_from_env
-from planopt.progress import NULL_TRACKER, Tracker, track
-from planopt.results import RunResult, decision_timing, timing_rows
+from planopt.progress import NULL_TRACKER, Tracker
+from planopt.results import DecisionRecord, Result, SolverRecord, Timing
 from planopt.scenario import RobotAssignmentScenario, scenario_dict
 from planopt.solvers import Solver, make_solver, solver_info
 
 MODEL = "robot_assignment"
+STEPS_FIELD = "world.steps"  # the episode length's field, for ``planopt.solve(steps=)``
 # A needing machine is served once a robot touches it (centres this close).
 SERVICE_RADIUS = ROBOT_RADIUS + MACHINE_RADIUS
 OPTIMAL_TOLERANCE = 1e-9  # relative: a decision this close to the optimum counts as optimal
-
-# metric name -> (summary label, format)
-METRICS = {
-    "episode_return": ("episode return", "{:.2f}"),
-    "assignment_cost": ("assignment cost (first decision)", "{:.4f}"),
-    "assignment_gap": ("gap to optimal assignment", "{:.2%}"),
-    "optimal_assignment_rate": ("optimal assignment rate", "{:.1%}"),
-    "service_time": ("priority-weighted service time (steps)", "{:.1f}"),
-    "distance_travelled": ("distance travelled (arena units)", "{:.2f}"),
-    "penalties": ("penalties (non-needing machine contacts)", "{:.1f}"),
-    "collisions": ("collisions (robot pairs in contact)", "{:.1f}"),
-}
-
 
 def make_scenario_solver(scenario: RobotAssignmentScenario) -> Solver:
     return make_solver(scenario.solver.name, scenario.solver.options, model=MODEL,
@@ -51,18 +39,8 @@ def decision_steps(steps: int, reassign_every: int) -> list[int]:
     return list(range(0, steps, reassign_every)) if reassign_every > 0 else [0]
 
 
-def ci95(values: np.ndarray) -> float | None:
-    """Half-width of the 95 % confidence interval of the mean (Student t); None for one value."""
-    from scipy import stats
-
-    values = np.asarray(values, dtype=float)
-    if values.size < 2:
-        return None
-    return float(stats.t.ppf(0.975, values.size - 1) * values.std(ddof=1) / np.sqrt(values.size))
-
-
-def run_episodes(scenario: RobotAssignmentScenario, solver: Solver | None = None,
-                 tracker: Tracker = NULL_TRACKER) -> RunResult:
+def run_scenario(scenario: RobotAssignmentScenario, solver: Solver | None = None,
+                 tracker: Tracker = NULL_TRACKER) -> Result:
     """Simulate ``scenario.episodes`` episodes of ``world.steps`` steps with the solver."""
     started = time.perf_counter()
     solver = solver or make_scenario_solver(scenario)
@@ -75,7 +53,7 @@ def run_episodes(scenario: RobotAssignmentScenario, solver: Solver | None = None
     when = set(decision_steps(steps, scenario.solver.reassign_every))
     assignment = np.full((episodes, n), -1)
     goals = env.robot_pos.copy()
-    decisions: list[dict[str, Any]] = []
+    decisions: list[DecisionRecord] = []
     first_cost = np.zeros(episodes)
     first_gap = np.zeros(episodes)
     optimal_hits = np.zeros(episodes)
@@ -97,9 +75,7 @@ def run_episodes(scenario: RobotAssignmentScenario, solver: Solver | None = None
                 optimal_hits[e] += gap <= OPTIMAL_TOLERANCE
                 if t == 0:
                     first_cost[e], first_gap[e] = decision.objective, gap
-                record = decision.to_json(t)
-                record["episode"] = e
-                decisions.append(record)
+                decisions.append(DecisionRecord.of(decision, t, episode=e))
                 assignment[e] = decision.plan
                 tracker.advance(1)
             goals = goals_from_assignment(env.robot_pos, env.machine_pos, assignment)
@@ -131,44 +107,32 @@ def run_episodes(scenario: RobotAssignmentScenario, solver: Solver | None = None
         "penalties": totals["machine_contacts"],
         "collisions": totals["collisions"],
     }
-    metrics: dict[str, Any] = {k: float(np.mean(v)) for k, v in per_episode.items()}
-    metrics["ci95"] = {k: ci95(v) for k, v in per_episode.items()}
-    metrics["episodes"] = episodes
-    metrics["statuses"] = {s: sum(d["status"] == s for d in decisions)
-                           for s in sorted({d["status"] for d in decisions})}
-    metrics["per_episode"] = {k: [float(x) for x in v] for k, v in per_episode.items()}
-    total_s = time.perf_counter() - started
-    info = solver_info(scenario.solver.name, MODEL)
+    statuses = {s: sum(d.status == s for d in decisions)
+                for s in sorted({d.status for d in decisions})}
     trace = {"trajectory": np.array(trajectory), "machine_pos": machine_pos, "needs": needing,
              "priority": priority, "rewards": rewards,
-             "first_plan": [d["plan"] for d in decisions if d["step"] == 0]}
-    return RunResult(kind=MODEL, scenario=scenario_dict(scenario),
-                     solver={"name": scenario.solver.name, "kind": info.kind,
-                             "options": dict(scenario.solver.options)},
-                     seed=scenario.seed, metrics=metrics, decisions=decisions,
-                     timing=decision_timing(decisions, total_s), trace=trace)
+             "first_plan": [d.plan for d in decisions if d.step == 0]}
+    return Result(model=MODEL, scenario=scenario_dict(scenario),
+                  solver=SolverRecord(scenario.solver.name,
+                                      solver_info(scenario.solver.name, MODEL).category,
+                                      dict(scenario.solver.options)),
+                  seed=scenario.seed, metrics=AssignmentMetrics.of(per_episode, statuses),
+                  decisions=tuple(decisions),
+                  timing=Timing.of(decisions, time.perf_counter() - started), trace=trace)
 
 
-def run_scenario(scenario: RobotAssignmentScenario, quiet: bool = False) -> RunResult:
+def check_scenario(scenario: RobotAssignmentScenario) -> list[tuple[str, str]]:
+    """Checks that need the model: none beyond the schema's for this model yet."""
+    return []
+
+
+def progress_total(scenario: RobotAssignmentScenario) -> int:
+    """Units of progress of a run: one per assignment decision and one per env step."""
     rounds = len(decision_steps(scenario.world.steps, scenario.solver.reassign_every))
-    total = rounds * scenario.episodes + scenario.world.steps
-    with track(total, f"{scenario.solver.name} on {scenario.name}", quiet) as tracker:
-        return run_episodes(scenario, tracker=tracker)
+    return rounds * scenario.episodes + scenario.world.steps
 
 
-def summary_rows(result: RunResult) -> list[tuple[str, str]]:
-    m = result.metrics
-    rows = [("episodes", str(m["episodes"]))]
-    for key, (label, fmt) in METRICS.items():
-        half = m["ci95"][key]
-        text = fmt.format(m[key])
-        if half is not None:
-            text += " ± " + fmt.format(half)
-        rows.append((label + (" (mean ± 95% CI)" if half is not None else ""), text))
-    return rows + timing_rows(result)
-
-
-def plot_result(result: RunResult, path) -> None:
+def plot_result(result: Result, path) -> None:
     from planopt.assign.plot import plot_episode
 
     plot_episode(result, path)

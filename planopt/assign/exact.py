@@ -9,13 +9,17 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from typing import Annotated
 
 import numpy as np
+from pydantic import Field
 from scipy.optimize import linear_sum_assignment
 
 from planopt.assign.problem import AssignmentProblem
 from planopt.errors import InputError
 from planopt.solvers import Decision
+
+Pair = Annotated[Sequence[int], Field(min_length=2, max_length=2)]  # [robot, machine]
 
 COST_SCALE = 1e8  # the largest integer objective coefficient CP-SAT sees
 
@@ -47,7 +51,7 @@ class HungarianSolver:
     """Hungarian method (scipy linear_sum_assignment): exact, proves optimality."""
 
     name = "hungarian"
-    kind = "exact"
+    category = "exact"
     model = "robot_assignment"
 
     def plan(self, problem: AssignmentProblem) -> Decision:
@@ -92,28 +96,24 @@ class MilpSolver:
     """CP-SAT assignment MILP with side constraints (forbidden pairs, capabilities)."""
 
     name = "milp"
-    kind = "exact"
+    category = "exact"
     model = "robot_assignment"
 
-    def __init__(self, forbidden: Sequence[Sequence[int]] = (),
+    def __init__(self, forbidden: Sequence[Pair] = (),
                  capabilities: Sequence[Sequence[int] | None] | None = None,
                  must_serve: Sequence[int] = (), serve_all: bool = True,
-                 time_limit: float = 10.0, seed: int = 0, num_workers: int = 1):
+                 time_limit: float = 10.0, seed: int = 0,
+                 num_workers: Annotated[int, Field(ge=1, le=64)] = 1):
         """forbidden: [robot, machine] pairs that may not be matched; capabilities: per robot
         the machines it can serve (None = any); must_serve: machines that must be served;
         serve_all: serve exactly min(n, m_Y) tasks (DESIGN 4.2) rather than at most;
         num_workers: CP-SAT search workers (1 is deterministic)."""
-        for k, pair in enumerate(forbidden):
-            if len(pair) != 2:
-                raise ValueError(f"forbidden[{k}] must be a [robot, machine] pair")
         self.forbidden = [tuple(int(v) for v in p) for p in forbidden]
         self.capabilities = capabilities
         self.must_serve = [int(j) for j in must_serve]
         self.serve_all = bool(serve_all)
         self.time_limit = float(time_limit)
         self.seed = int(seed)
-        if num_workers < 1:
-            raise ValueError("num_workers must be >= 1")
         self.num_workers = int(num_workers)
 
     def plan(self, problem: AssignmentProblem) -> Decision:

@@ -6,13 +6,14 @@ from __future__ import annotations
 import numpy as np
 
 from planopt.assign.env import MACHINE_RADIUS, ROBOT_RADIUS
-from planopt.results import RunResult, save_figure
+from planopt.results import Result, save_figure
+from planopt.stats import band
 
 ROBOT_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown",
                  "tab:pink", "tab:olive", "tab:cyan", "tab:red", "tab:gray")
 
 
-def plot_episode(result: RunResult, path, episode: int = 0) -> None:
+def plot_episode(result: Result, path, episode: int = 0) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -54,7 +55,7 @@ def plot_episode(result: RunResult, path, episode: int = 0) -> None:
     ax.add_patch(plt.Rectangle((-1, -1), 2, 2, fill=False, ec="k", ls="--", lw=0.6))
     ax.set_xlabel("x (arena units)")
     ax.set_ylabel("y")
-    ax.set_title(f"{result.scenario['name']}: {result.solver['name']}, seed {result.seed},"
+    ax.set_title(f"{result.scenario['name']}: {result.solver.name}, seed {result.seed},"
                  f" episode {episode}\nred: needing machines (darker = higher priority),"
                  " grey: not needing, dotted: first assignment", fontsize=9)
     if traj.shape[1] <= 10:
@@ -65,17 +66,13 @@ def plot_episode(result: RunResult, path, episode: int = 0) -> None:
     mean = rewards.mean(axis=1)
     ax2.plot(steps, mean, color="tab:blue", label=f"mean over {rewards.shape[1]} episodes")
     if rewards.shape[1] > 1:
-        from scipy import stats
-
-        half = stats.t.ppf(0.975, rewards.shape[1] - 1) * rewards.std(axis=1, ddof=1) / np.sqrt(
-            rewards.shape[1])
-        ax2.fill_between(steps, mean - half, mean + half, color="tab:blue", alpha=0.2,
-                         label="95% CI")
+        _, low, high = band(rewards.T)
+        ax2.fill_between(steps, low, high, color="tab:blue", alpha=0.2, label="95% CI")
     ax2.set_xlabel("step")
     ax2.set_ylabel("team reward per step")
     m = result.metrics
-    ax2.set_title(f"episode return {m['episode_return']:.2f}, assignment cost"
-                  f" {m['assignment_cost']:.3f}", fontsize=9)
+    ax2.set_title(f"episode return {m.episode_return:.2f}, assignment cost"
+                  f" {m.assignment_cost:.3f}", fontsize=9)
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=8)
     fig.tight_layout()

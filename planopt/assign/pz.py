@@ -11,8 +11,12 @@ import warnings
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
-from pettingzoo import ParallelEnv
+try:
+    from gymnasium import spaces
+    from pettingzoo import ParallelEnv
+except ImportError as exc:  # an optional adapter: say which extra brings it
+    raise ImportError("planopt.assign.pz needs PettingZoo and Gymnasium: pip install"
+                      " 'planopt[learned]'") from exc
 
 from planopt.assign.env import OPTION_KEYS, JobShopEnv
 from planopt.scenario import AssignWorldSpec

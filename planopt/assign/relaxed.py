@@ -8,8 +8,10 @@ the evaluator's cost of the rounded plan.
 from __future__ import annotations
 
 import time
+from typing import Annotated
 
 import numpy as np
+from pydantic import Field
 from scipy.optimize import linear_sum_assignment
 
 from planopt.assign.exact import empty_decision, reduced_costs
@@ -49,7 +51,7 @@ class LpSolver:
     """Assignment LP (cvxpy + Clarabel): a lower bound; the polytope is integral."""
 
     name = "lp"
-    kind = "relaxed"
+    category = "relaxed"
     model = "robot_assignment"
 
     def plan(self, problem: AssignmentProblem) -> Decision:
@@ -73,10 +75,11 @@ class QpSolver:
     """Quadratically regularised assignment (cvxpy + OSQP), rounded: a fast heuristic."""
 
     name = "qp"
-    kind = "relaxed"
+    category = "relaxed"
     model = "robot_assignment"
 
-    def __init__(self, regularization: float = 0.05, eps: float = 1e-5):
+    def __init__(self, regularization: Annotated[float, Field(ge=0.0, le=1e6)] = 0.05,
+                 eps: Annotated[float, Field(gt=0.0, le=1.0)] = 1e-5):
         """regularization: weight of |x|^2 / 2 (cost units; larger spreads x more);
         eps: OSQP's absolute and relative tolerance."""
         if regularization < 0:

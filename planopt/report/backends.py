@@ -29,15 +29,13 @@ OnDone = Callable[[dict[str, Any]], None]
 
 def execute(task: Task) -> dict[str, Any]:
     """Run one scenario; never raises: a failure comes back as ``error`` text."""
-    from planopt.cli import model_module
+    from planopt import api
     from planopt.report.cache import encode_trace
-    from planopt.scenario import parse_scenario
 
     key, raw = task
     started = time.perf_counter()
     try:
-        scenario = parse_scenario(raw, source=f"run {key}")
-        result = model_module(scenario.kind).run_scenario(scenario, quiet=True)
+        result = api.solve(api.load(raw, source=f"run {key}"))
         return {"key": key, "result": result.to_json(), "trace": encode_trace(result.trace),
                 "error": None, "wall_s": time.perf_counter() - started}
     except InputError as exc:

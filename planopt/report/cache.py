@@ -1,9 +1,10 @@
 """Run keys and the per-run files under ``OUT/runs/``.
 
 A run's key hashes its validated scenario (solver, options and seed included), the planopt
-version, and the bytes of any file an option names (a checkpoint), so a changed input is a
-new run. A finished run is two files written atomically: ``KEY.trace.json.gz`` (plot data)
-first, then ``KEY.json`` (the planopt.result/1 record); the JSON's presence marks it done.
+version, the result schema, and the bytes of any file an option names (a checkpoint), so a
+changed input is a new run. A finished run is two files written atomically:
+``KEY.trace.json.gz`` (plot data) first, then ``KEY.json`` (the planopt.result/2 record);
+the JSON's presence marks it done.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from planopt import __version__
-from planopt.results import atomic_write_bytes, dumps
+from planopt.results import SCHEMA, atomic_write_bytes, dumps
 
 RUNS_DIR = "runs"
 
@@ -37,7 +38,7 @@ def _file_digests(options: dict[str, Any]) -> dict[str, str]:
 
 def run_key(scenario: dict[str, Any]) -> str:
     """16 hex digits identifying a run (scenario incl. solver and seed, version, files)."""
-    payload = {"planopt_version": __version__, "scenario": scenario,
+    payload = {"planopt_version": __version__, "schema": SCHEMA, "scenario": scenario,
                "files": _file_digests(scenario.get("solver", {}).get("options") or {})}
     text = json.dumps(payload, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -68,7 +69,7 @@ def decode_trace(value: Any) -> Any:
 
 @dataclass(frozen=True)
 class RunRecord:
-    """A finished run: its result JSON (planopt.result/1) and its decoded trace."""
+    """A finished run: its result JSON (planopt.result/2) and its decoded trace."""
 
     key: str
     result: dict[str, Any]

@@ -107,9 +107,9 @@ def solver_table(suite: Suite) -> Table:
         seen.add(key)
         info = solver_info(spec.solver_name, spec.kind)
         options = spec.scenario["solver"].get("options") or {}
-        rows.append((spec.solver_label, info.kind, spec.kind,
+        rows.append((spec.solver_label, info.category, spec.kind,
                      ", ".join(f"{k}={v}" for k, v in options.items()) or "–", info.summary))
-    return Table(header=("solver", "kind", "model", "options", "what it is"), rows=tuple(rows))
+    return Table(header=("solver", "category", "model", "options", "what it is"), rows=tuple(rows))
 
 
 def _relative(path: str) -> str:

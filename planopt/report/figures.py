@@ -13,9 +13,9 @@ import numpy as np
 
 from planopt.report.document import Figure
 from planopt.report.runner import Outcome
-from planopt.report.stats import band, mean_ci, performance_profile
 from planopt.results import atomic_write_bytes
-from planopt.search.plot import capture_curve
+from planopt.search.metrics import capture_curve
+from planopt.stats import band, mean_ci, performance_profile
 
 TYPE_COLOURS = ("tab:orange", "tab:cyan", "tab:pink", "tab:olive", "tab:purple")
 

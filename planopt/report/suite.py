@@ -12,7 +12,6 @@ from __future__ import annotations
 import glob
 import inspect
 from dataclasses import dataclass
-from importlib import import_module
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -26,9 +25,10 @@ from pydantic import (
     model_validator,
 )
 
+from planopt.api import load
 from planopt.errors import InputError
-from planopt.scenario import SCENARIO_DIR, parse_scenario, read_yaml, scenario_dict
-from planopt.solvers import MODELS, solver_info, solver_keys
+from planopt.scenario import SCENARIO_DIR, read_yaml, scenario_dict
+from planopt.solvers import MODELS, check_options, solver_class, solver_names
 
 # Constructor options that set a solver's thread count. Where a solver has one and the suite
 # leaves it unset, each run gets 1: runs already fill every core, one per worker.
@@ -156,15 +156,6 @@ def _problems(exc: ValidationError) -> list[tuple[str, str]]:
     return list(out.items())
 
 
-def _solver_class(name: str, model: str) -> type:
-    module, _, attr = solver_info(name, model).target.partition(":")
-    return getattr(import_module(module), attr)
-
-
-def _model_solvers(model: str) -> list[str]:
-    return sorted({n for n, m in solver_keys() if solver_info(n, m).model == model})
-
-
 def _scenario_raw(entry: ScenarioEntry, base: Path, field: str) -> tuple[dict, str]:
     """The entry's scenario mapping and where it came from."""
     if isinstance(entry.scenario, dict):
@@ -188,7 +179,7 @@ def _scenario_raw(entry: ScenarioEntry, base: Path, field: str) -> tuple[dict, s
 def _solver_entries(listed: SolverList, exclude: list[str], model: str,
                     field: str) -> list[SolverEntry]:
     if listed == "all":
-        names = _model_solvers(model)
+        names = solver_names(model)
         for i, name in enumerate(exclude):
             if name not in names:
                 raise InputError(f"{name!r} is not a {model} solver; registered:"
@@ -202,12 +193,9 @@ def _solver_entries(listed: SolverList, exclude: list[str], model: str,
 def _run_overrides(entry: SolverEntry, raw_solver: dict, model: str, field: str) -> dict:
     """Overrides that make the scenario run ``entry``; also checks its option names."""
     try:
-        cls = _solver_class(entry.name, model)
+        cls = solver_class(entry.name, model)
     except InputError as exc:
         raise InputError(str(exc.problems[0][1]), field=field) from None
-    if cls.model != model:
-        raise InputError(f"solver {entry.name!r} is for {cls.model}, not {model}; for {model}:"
-                         f" {', '.join(_model_solvers(model))}", field=field)
     # The file's options belong to the file's solver; another solver starts from none.
     if entry.options is not None:
         options = dict(entry.options)
@@ -215,13 +203,8 @@ def _run_overrides(entry: SolverEntry, raw_solver: dict, model: str, field: str)
         options = dict(raw_solver.get("options") or {})
     else:
         options = {}
+    check_options(entry.name, options, model, field=f"{field}.options")
     params = inspect.signature(cls).parameters
-    if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
-        allowed = ", ".join(p for p in params if p not in ("time_limit", "seed"))
-        for key in options:
-            if key not in params:
-                raise InputError(f"unknown option {key!r} for solver {entry.name!r}; allowed:"
-                                 f" {allowed or '(none)'}", field=f"{field}.options")
     for key in THREAD_OPTIONS:
         if key in params and key not in options:
             options[key] = 1
@@ -270,7 +253,7 @@ def _expand(spec: SuiteSpec, base: Path, source: str) -> Suite:
             overrides = {**entry.overrides, **solver.overrides,
                          **_run_overrides(solver, raw.get("solver") or {}, kind, sfield)}
             try:
-                scenario = parse_scenario(raw, source=origin, overrides=overrides)
+                scenario = load(raw, source=origin, overrides=overrides)
             except InputError as exc:
                 where = f" (scenario {origin}, with this entry's overrides)"
                 raise InputError("", problems=[

@@ -16,10 +16,10 @@ import numpy as np
 
 from planopt.report.document import Block, Heading, Paragraph, Table
 from planopt.report.runner import Outcome
-from planopt.report.stats import mean_ci
 from planopt.results import atomic_write_bytes
+from planopt.stats import mean_ci
 
-ID_COLUMNS = ("scenario", "kind", "solver", "solver_name", "solver_kind", "seed", "run_key",
+ID_COLUMNS = ("scenario", "kind", "solver", "solver_name", "solver_category", "seed", "run_key",
               "status", "decisions", "decision_statuses", "windows_with_bound", "gap_max")
 TIMING_COLUMNS = ("scenario", "solver", "seed", "run_key", "total_s", "decision_median_s",
                   "decision_mean_s", "decision_max_s", "decisions")
@@ -74,7 +74,7 @@ def results_table(outcomes: list[Outcome]) -> tuple[list[str], list[list[str]]]:
             row["status"] = "failed"
         else:
             result = o.record.result
-            row.update(status="ok", solver_kind=result["solver"]["kind"],
+            row.update(status="ok", solver_category=result["solver"]["category"],
                        **_decision_summary(result["decisions"]))
             row.update({k: v for k, v in result["metrics"].items() if k in metric_names})
         rows.append([_csv_value(row.get(c)) for c in header])
@@ -159,7 +159,7 @@ def search_table(label: str, by_solver: dict[str, list[Outcome]]) -> Table:
             rows.append((solver, "–", f"0 of {len(group)}") + ("failed",) * 9)
             continue
         targets = ok[0].record.result["metrics"]["targets"]
-        rows.append((solver, ok[0].record.result["solver"]["kind"], str(len(ok)),
+        rows.append((solver, ok[0].record.result["solver"]["category"], str(len(ok)),
                      fmt(*_metric(ok, "targets_captured")) + f" / {targets}",
                      fmt(*_metric(ok, "false_alarms")),
                      fmt(*_metric(ok, "false_share", 100.0), spec="{:.0f}"),
@@ -169,7 +169,7 @@ def search_table(label: str, by_solver: dict[str, list[Outcome]]) -> Table:
                      fmt(*_metric(ok, "mean_objective"), spec="{:.3f}"),
                      fmt(*_metric(ok, "mean_gap", 100.0), spec="{:.3f}"),
                      _decision_ms(ok)))
-    return Table(header=("solver", "kind", "seeds", "targets captured", "false alarms",
+    return Table(header=("solver", "category", "seeds", "targets captured", "false alarms",
                          "false share %", "missed: never / radar / optical",
                          "coverage %", "time to capture", "mean window J", "mean gap %",
                          "decision ms (median / max)"),
@@ -212,7 +212,7 @@ def assign_table(label: str, by_solver: dict[str, list[Outcome]]) -> Table:
             rows.append((solver, "–", f"0 of {len(group)}") + ("failed",) * 9)
             continue
         episodes = sum(o.record.result["metrics"]["episodes"] for o in ok)
-        rows.append((solver, ok[0].record.result["solver"]["kind"], f"{len(ok)} x "
+        rows.append((solver, ok[0].record.result["solver"]["category"], f"{len(ok)} x "
                      f"{episodes // len(ok)}",
                      fmt(*_per_episode(ok, "episode_return")),
                      fmt(*_per_episode(ok, "assignment_cost"), spec="{:.4f}"),
@@ -223,7 +223,7 @@ def assign_table(label: str, by_solver: dict[str, list[Outcome]]) -> Table:
                      fmt(*_per_episode(ok, "penalties"), spec="{:.1f}"),
                      fmt(*_per_episode(ok, "collisions"), spec="{:.1f}"),
                      _decision_ms(ok)))
-    return Table(header=("solver", "kind", "seeds x episodes", "episode return",
+    return Table(header=("solver", "category", "seeds x episodes", "episode return",
                          "assignment cost", "gap to optimum", "optimal rate", "service time",
                          "distance", "penalties", "collisions", "decision ms (median / max)"),
                  rows=tuple(rows),
@@ -243,7 +243,7 @@ def window_table(outcomes: list[Outcome]) -> Table | None:
         statuses: dict[str, int] = {}
         for d in decisions:
             statuses[d["status"]] = statuses.get(d["status"], 0) + 1
-        kind = _ok(group)[0].record.result["solver"]["kind"]
+        kind = _ok(group)[0].record.result["solver"]["category"]
         rows.append((scenario, solver, kind, str(len(decisions)),
                      ", ".join(f"{k} {v}" for k, v in sorted(statuses.items())),
                      f"{100 * np.nanmean(gaps):.4f}", f"{100 * np.nanmedian(gaps):.4f}",
@@ -252,7 +252,7 @@ def window_table(outcomes: list[Outcome]) -> Table | None:
                      f"{times.max():.2f}"))
     if not rows:
         return None
-    return Table(header=("scenario", "solver", "kind", "windows", "statuses", "gap mean %",
+    return Table(header=("scenario", "solver", "category", "windows", "statuses", "gap mean %",
                          "gap median %", "gap max %", "ms median", "ms p95", "ms max"),
                  rows=tuple(rows),
                  caption="every decision window of every seed; gap = |bound - J| / |bound|")

@@ -18,12 +18,14 @@ from typing import Any
 
 import numpy as np
 
+from planopt.errors import InputError
 from planopt.scenario import UavSearchScenario, load_scenario, parse_scenario
+from planopt.search.checks import check_scenario
 from planopt.search.infomap import InfoMap
 from planopt.search.params import SearchParams
 from planopt.search.window import Window, build_window
 from planopt.search.world import World
-from planopt.solvers import Decision, make_solver
+from planopt.solvers import Decision, Solver, make_solver
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,7 +57,17 @@ def load(scenario: UavSearchScenario | str | Path | dict | None = None) -> UavSe
     loaded = parse_scenario(scenario) if isinstance(scenario, dict) else load_scenario(scenario)
     if not isinstance(loaded, UavSearchScenario):
         raise ValueError(f"not a uav_search scenario: kind {loaded.kind!r}")
+    problems = check_scenario(loaded)
+    if problems:
+        raise InputError("", source=str(scenario if scenario is not None else "default"),
+                         problems=problems)
     return loaded
+
+
+def search_solver(name: str, options: dict[str, Any] | None = None, **common: Any) -> Solver:
+    """A registered uav_search solver built from its options (``make_solver`` for this
+    model: ``milp`` is the window MILP, not the assignment one)."""
+    return make_solver(name, options, model="uav_search", **common)
 
 
 def initial_state(scenario: UavSearchScenario | str | Path | dict | None = None) -> SearchState:
@@ -107,9 +119,9 @@ def states_along(scenario: UavSearchScenario | str | Path | dict | None = None,
     belief = make_belief(params)  # the scenario's planning belief, as in an episode
     planner = make_solver(solver, model="uav_search", time_limit=scenario.solver.time_limit,
                           seed=scenario.seed)
-    kind = solver_info(solver, "uav_search").kind
+    category = solver_info(solver, "uav_search").category
     for t in range(steps if steps is not None else scenario.steps):
         if t % every == 0:
             yield SearchState.from_world(world, None if belief is None else belief.p)
-        advance(world, plan_step(planner, window_at(world, scenario, belief), world, kind),
+        advance(world, plan_step(planner, window_at(world, scenario, belief), world, category),
                 belief)

@@ -10,8 +10,10 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from typing import Annotated
 
 import numpy as np
+from pydantic import Field
 
 from planopt.errors import InputError
 from planopt.search.conflicts import NoJointPlan
@@ -37,15 +39,14 @@ class EnumerateSolver:
     """Exhaustive joint search over all feasible joint paths (the oracle; small windows only)."""
 
     name = "enumerate"
-    kind = "exact"
+    category = "exact"
     model = "uav_search"
 
-    def __init__(self, max_plans: int = 2_000_000, time_limit: float = 60.0):
+    def __init__(self, max_plans: Annotated[int, Field(ge=1, le=10**15)] = 2_000_000,
+                 time_limit: float = 60.0):
         """max_plans: refuse windows with more joint plans; time_limit: seconds a window may
         take (past it, the best plan scored so far, status ``time_limit``, with a valid
         bound: every UAV's best own terms plus every reachable cell's swarm value)."""
-        if isinstance(max_plans, bool) or not isinstance(max_plans, int) or max_plans < 1:
-            raise ValueError(f"max_plans must be an integer >= 1, got {max_plans!r}")
         if not (isinstance(time_limit, int | float) and 0 < time_limit < float("inf")):
             raise ValueError(f"time_limit must be a finite number of seconds > 0, got"
                              f" {time_limit!r}")

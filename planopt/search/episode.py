@@ -1,4 +1,8 @@
-"""Run a uav_search scenario: the receding-horizon loop, metrics, summary and plot hooks."""
+"""Run a uav_search scenario: the receding-horizon loop, its metrics and plot.
+
+The model's entry for ``planopt.api`` (``MODEL``, ``STEPS_FIELD``, ``check_scenario``,
+``make_scenario_solver``, ``progress_total``, ``run_scenario``, ``plot_result``).
+"""
 
 from __future__ import annotations
 
@@ -8,20 +12,24 @@ from typing import Any
 import numpy as np
 
 from planopt.errors import InputError
-from planopt.progress import NULL_TRACKER, Tracker, track
-from planopt.results import RunResult, decision_timing, timing_rows
+from planopt.progress import NULL_TRACKER, Tracker
+from planopt.results import DecisionRecord, Result, SolverRecord, Timing
 from planopt.scenario import UavSearchScenario, scenario_dict
 from planopt.search.belief import PlanningBelief
+from planopt.search.checks import check_scenario  # noqa: F401 (the model's entry)
 from planopt.search.conflicts import NoJointPlan, plan_conflicts
+from planopt.search.metrics import MissDiagnosis, SearchMetrics, capture_curve
 from planopt.search.params import SearchParams
-from planopt.search.plot import capture_curve
 from planopt.search.window import Window, build_window
 from planopt.search.world import World
 from planopt.solvers import Solver, make_solver, solver_info
 
+MODEL = "uav_search"
+STEPS_FIELD = "steps"  # the episode length's field, for ``planopt.solve(steps=)``
+
 
 def make_scenario_solver(scenario: UavSearchScenario) -> Solver:
-    return make_solver(scenario.solver.name, scenario.solver.options,
+    return make_solver(scenario.solver.name, scenario.solver.options, model=MODEL,
                        time_limit=scenario.solver.time_limit, seed=scenario.seed)
 
 
@@ -39,10 +47,10 @@ def make_belief(params: SearchParams) -> PlanningBelief | None:
     return PlanningBelief(params) if params.belief == "calibrated" else None
 
 
-def plan_step(solver: Solver, window: Window, world: World, kind: str):
+def plan_step(solver: Solver, window: Window, world: World, category: str):
     """The solver's decision on ``window``. Only a ``reference`` solver (the oracle) is told
     the hidden state (the live targets' cells); every other solver sees the window alone."""
-    if kind == "reference":
+    if category == "reference":
         solver.observe_truth(world.target_xy[world.target_alive].copy())
     return solver.plan(window)
 
@@ -54,22 +62,56 @@ def advance(world: World, decision, belief: PlanningBelief | None = None) -> Non
         belief.update(seen)
 
 
-def miss_diagnosis(world: World) -> dict[str, int]:
-    """Targets not captured, by what saw them: never in a footprint, only in footprints of the
-    less decisive sensors (radar), or in one of the most decisive (optical: highest
-    P_D / P_F) without being confirmed."""
+def miss_diagnosis(world: World) -> MissDiagnosis:
+    """Each target not captured, by the sensor types that ever had it in view."""
     missed = world.target_alive
     confirming = np.zeros(len(world.params.type_names), dtype=bool)
     confirming[list(world.params.decisive_types)] = True
     seen_any = world.seen_by.any(axis=1)
     seen_confirming = world.seen_by[:, confirming].any(axis=1)
-    return {"never_seen": int((missed & ~seen_any).sum()),
-            "radar_only": int((missed & seen_any & ~seen_confirming).sum()),
-            "optical_unconfirmed": int((missed & seen_confirming).sum())}
+    return MissDiagnosis(never_seen=int((missed & ~seen_any).sum()),
+                         radar_only=int((missed & seen_any & ~seen_confirming).sum()),
+                         optical_unconfirmed=int((missed & seen_confirming).sum()))
 
 
-def run_episode(scenario: UavSearchScenario, solver: Solver | None = None,
-                tracker: Tracker = NULL_TRACKER) -> RunResult:
+def _decide(solver: Solver, window: Window, world: World, category: str,
+            scenario: UavSearchScenario):
+    """The solver's decision, checked: no conflict, and a first window that has a plan."""
+    try:
+        decision = plan_step(solver, window, world, category)
+    except NoJointPlan as exc:
+        if world.t > 0:
+            raise
+        # At the start it is the scenario's doing: starts too close for H steps.
+        raise InputError(f"the UAVs' starts and headings leave no conflict-free plan for"
+                         f" the first {scenario.solver.horizon} steps ({exc}); space the"
+                         " starts or change headings", field="world.uavs") from None
+    conflicts = plan_conflicts(window, window.choice_of(decision.plan))
+    if conflicts:
+        raise RuntimeError(f"solver {solver.name} returned a plan with conflicts at step"
+                           f" {world.t}: {conflicts[:3]}")
+    return decision
+
+
+def episode_metrics(world: World, decisions: list[DecisionRecord], steps: int) -> SearchMetrics:
+    captures = world.events.captures
+    capture_steps = tuple(c[0] for c in captures)
+    gaps = [d.gap for d in decisions if d.gap is not None]
+    false_alarms = len(world.events.false_alarms)
+    declared = len(captures) + false_alarms
+    return SearchMetrics(
+        targets_captured=len(captures), targets=world.params.target_count,
+        false_alarms=false_alarms, false_share=false_alarms / declared if declared else None,
+        coverage=float(world.observed_ever.mean()), capture_steps=capture_steps,
+        capture_curve=tuple(int(c) for c in capture_curve(list(capture_steps), steps)),
+        mean_time_to_capture=float(np.mean(capture_steps)) if captures else None,
+        missed=miss_diagnosis(world),
+        mean_objective=float(np.mean([d.objective for d in decisions])),
+        mean_gap=float(np.mean(gaps)) if gaps else None)
+
+
+def run_scenario(scenario: UavSearchScenario, solver: Solver | None = None,
+                tracker: Tracker = NULL_TRACKER) -> Result:
     """Simulate ``scenario.steps`` steps; at each, the solver plans H steps and the first
     move is flown. Raises RuntimeError if a solver returns an infeasible plan."""
     started = time.perf_counter()
@@ -77,88 +119,39 @@ def run_episode(scenario: UavSearchScenario, solver: Solver | None = None,
     solver = solver or make_scenario_solver(scenario)
     world = World(params, scenario.seed)
     belief = make_belief(params)
-    kind = solver_info(solver.name, "uav_search").kind
+    info = solver_info(solver.name, MODEL)
     trajectory = [world.uav_xy.copy()]
-    decisions = []
+    decisions: list[DecisionRecord] = []
     initial_targets = world.target_xy.copy()
     for _ in range(scenario.steps):
         window = window_at(world, scenario, belief)
-        try:
-            decision = plan_step(solver, window, world, kind)
-        except NoJointPlan as exc:
-            if world.t > 0:
-                raise
-            # At the start it is the scenario's doing: starts too close for H steps.
-            raise InputError(f"the UAVs' starts and headings leave no conflict-free plan for"
-                             f" the first {scenario.solver.horizon} steps ({exc}); space the"
-                             " starts or change headings", field="world.uavs") from None
-        choice = window.choice_of(decision.plan)
-        conflicts = plan_conflicts(window, choice)
-        if conflicts:
-            raise RuntimeError(f"solver {solver.name} returned a plan with conflicts at step"
-                               f" {world.t}: {conflicts[:3]}")
-        decisions.append(decision.to_json(world.t))
+        decision = _decide(solver, window, world, info.category, scenario)
+        decisions.append(DecisionRecord.of(decision, world.t))
         advance(world, decision, belief)
         trajectory.append(world.uav_xy.copy())
         tracker.advance(1, f"captured {len(world.events.captures)}"
                            f" false alarms {len(world.events.false_alarms)}")
-    total_s = time.perf_counter() - started
-    info = solver_info(solver.name, "uav_search")
-    captures = world.events.captures
-    gaps = [d["gap"] for d in decisions if d["gap"] is not None]
-    declared = len(captures) + len(world.events.false_alarms)
-    metrics = {
-        "targets_captured": len(captures),
-        "targets": params.target_count,
-        "false_alarms": len(world.events.false_alarms),
-        "false_share": len(world.events.false_alarms) / declared if declared else None,
-        "coverage": float(world.observed_ever.mean()),
-        "capture_steps": [c[0] for c in captures],
-        "capture_curve": capture_curve([c[0] for c in captures], scenario.steps).tolist(),
-        "mean_time_to_capture": float(np.mean([c[0] for c in captures])) if captures else None,
-        "missed": miss_diagnosis(world),
-        "mean_objective": float(np.mean([d["objective"] for d in decisions])),
-        "mean_gap": float(np.mean(gaps)) if gaps else None,
-    }
     trace: dict[str, Any] = {
         "trajectory": np.array(trajectory), "uav_type": params.uav_type,
         "type_names": params.type_names, "final_p": world.infomap.p.copy(),
         "initial_targets": initial_targets, "final_targets": world.target_xy.copy(),
-        "target_alive": world.target_alive.copy(), "captures": list(captures),
+        "target_alive": world.target_alive.copy(), "captures": list(world.events.captures),
         "false_alarms": list(world.events.false_alarms), "steps": scenario.steps,
     }
-    return RunResult(kind="uav_search", scenario=scenario_dict(scenario),
-                     solver={"name": solver.name, "kind": info.kind,
-                             "options": dict(scenario.solver.options)},
-                     seed=scenario.seed, metrics=metrics, decisions=decisions,
-                     timing=decision_timing(decisions, total_s), trace=trace)
+    return Result(model=MODEL, scenario=scenario_dict(scenario),
+                  solver=SolverRecord(solver.name, info.category,
+                                      dict(scenario.solver.options)),
+                  seed=scenario.seed, metrics=episode_metrics(world, decisions, scenario.steps),
+                  decisions=tuple(decisions),
+                  timing=Timing.of(decisions, time.perf_counter() - started), trace=trace)
 
 
-def run_scenario(scenario: UavSearchScenario, quiet: bool = False) -> RunResult:
-    with track(scenario.steps, f"{scenario.solver.name} on {scenario.name}", quiet) as tracker:
-        return run_episode(scenario, tracker=tracker)
+def progress_total(scenario: UavSearchScenario) -> int:
+    """Units of progress of a run: one per step."""
+    return scenario.steps
 
 
-def summary_rows(result: RunResult) -> list[tuple[str, str]]:
-    m = result.metrics
-    missed = m.get("missed") or {}
-    share = m.get("false_share")
-    rows = [("targets captured", f"{m['targets_captured']} / {m['targets']}"),
-            ("false alarms", str(m["false_alarms"])
-             + ("" if share is None else f" ({100 * share:.0f} % of declarations)")),
-            ("missed: never seen / radar only / optical, unconfirmed",
-             f"{missed.get('never_seen', '-')} / {missed.get('radar_only', '-')} /"
-             f" {missed.get('optical_unconfirmed', '-')}"),
-            ("coverage (cells ever observed)", f"{100 * m['coverage']:.1f} %"),
-            ("mean time to capture (steps)",
-             "-" if m["mean_time_to_capture"] is None else f"{m['mean_time_to_capture']:.1f}"),
-            ("mean window objective J", f"{m['mean_objective']:.3f}")]
-    if m["mean_gap"] is not None:
-        rows.append(("mean optimality gap", f"{100 * m['mean_gap']:.3f} %"))
-    return rows + timing_rows(result)
-
-
-def plot_result(result: RunResult, path) -> None:
+def plot_result(result: Result, path) -> None:
     from planopt.search.plot import plot_episode
 
     plot_episode(result, path)

@@ -22,10 +22,13 @@ import math
 import os
 import time
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 from ortools.sat.python import cp_model
+from pydantic import Field
 
+from planopt.errors import OptionError
 from planopt.search.fixing import lp_bound
 from planopt.search.linear_model import WindowModel, build_model, restrict
 from planopt.search.rounding import polish, round_and_repair
@@ -64,28 +67,26 @@ class MilpSolver:
     """Exact joint window (CP-SAT): path binaries, contested-cell covers, certified gap."""
 
     name = "milp"
-    kind = "exact"
+    category = "exact"
     model = "uav_search"
 
-    def __init__(self, time_limit: float = 10.0, relative_gap: float = 0.0, workers: int = 1,
-                 seed: int = 0, hint: str | None = "greedy", optimality_tol: float = 1e-10,
+    def __init__(self, time_limit: float = 10.0,
+                 relative_gap: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.0,
+                 workers: Annotated[int, Field(ge=0, le=64)] = 1, seed: int = 0,
+                 hint: str | None = "greedy",
+                 optimality_tol: Annotated[float, Field(ge=0.0, le=1.0)] = 1e-10,
                  lp_fixing: bool | None = True, log: bool = False):
+        """relative_gap: stop once proven this close; workers: CP-SAT workers (0: one per
+        CPU, at most 8; 1 is deterministic); hint: the uav_search solver whose plan starts
+        the search (null: any feasible plan); lp_fixing: fix paths the LP bound rules out."""
         if time_limit <= 0:
             raise ValueError(f"time_limit must be > 0 seconds, got {time_limit}")
-        if not 0.0 <= relative_gap < 1.0:
-            raise ValueError(f"relative_gap must be in [0, 1), got {relative_gap}")
-        if workers < 0:
-            raise ValueError(f"workers must be >= 0 (0: one per CPU, at most 8), got {workers}")
         if hint is not None:  # checked now, not at the first window
-            from planopt.errors import InputError
-            from planopt.solvers import check_solver
+            from planopt.solvers import solver_names
 
-            if not isinstance(hint, str):
-                raise ValueError(f"hint must be a uav_search solver's name or null, got {hint!r}")
-            try:
-                check_solver(hint, "uav_search")
-            except InputError as exc:
-                raise ValueError(f"hint: {exc.problems[0][1]}") from None
+            if hint not in solver_names("uav_search"):
+                raise OptionError("hint", f"{hint!r} is not a uav_search solver; one of:"
+                                  f" {', '.join(solver_names('uav_search'))}")
         # one worker (the default) is deterministic: same window, same plan
         self.time_limit = float(time_limit)
         self.relative_gap = float(relative_gap)

@@ -11,8 +11,10 @@ hidden state to ``reference`` solvers only (``episode.plan_step``).
 from __future__ import annotations
 
 import time
+from typing import Annotated
 
 import numpy as np
+from pydantic import Field
 
 from planopt.scenario import ConfirmSpec
 from planopt.search import cue
@@ -25,11 +27,13 @@ class OracleSolver:
     """Reference ceiling: knows the true target cells, holds each in a UAV's footprint."""
 
     name = "oracle"
-    kind = "reference"
+    category = "reference"
     model = "uav_search"
 
-    def __init__(self, w_hold: float = 1000.0, w_reach: float = 1000.0,
-                 reach_discount: float = 0.98, share: float = 0.5):
+    def __init__(self, w_hold: Annotated[float, Field(ge=0.0, le=1e9)] = 1000.0,
+                 w_reach: Annotated[float, Field(ge=0.0, le=1e9)] = 1000.0,
+                 reach_discount: Annotated[float, Field(gt=0.0, le=1.0)] = 0.98,
+                 share: Annotated[float, Field(ge=0.0, le=1.0)] = 0.5):
         """Weights of the true-target hold and reach terms (as in ``ConfirmSpec``); large, so
         that the window's J only breaks ties between equally good holds."""
         self.spec = ConfirmSpec(w_hold=w_hold, w_reach=w_reach, reach_discount=reach_discount,

@@ -4,17 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from planopt.results import RunResult, save_figure
+from planopt.results import Result, save_figure
+from planopt.search.metrics import capture_curve
 
 TYPE_COLOURS = ("tab:orange", "tab:cyan", "tab:pink", "tab:olive", "tab:purple")
 
 
-def capture_curve(capture_steps: list[int], steps: int) -> np.ndarray:
-    """(steps + 1,) number of targets captured by each step."""
-    return np.searchsorted(np.sort(capture_steps), np.arange(steps + 1), side="right")
-
-
-def plot_episode(result: RunResult, path) -> None:
+def plot_episode(result: Result, path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -52,7 +48,7 @@ def plot_episode(result: RunResult, path) -> None:
     ax.set_xlabel("x (cells)")
     ax.set_ylabel("y (cells)")
     mode = result.scenario.get("objective", {}).get("mode", "paper")
-    ax.set_title(f"{result.scenario['name']}: {result.solver['name']} on the {mode} objective,"
+    ax.set_title(f"{result.scenario['name']}: {result.solver.name} on the {mode} objective,"
                  f" seed {result.seed}")
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=5, fontsize=8,
               frameon=False)
@@ -64,7 +60,7 @@ def plot_episode(result: RunResult, path) -> None:
              label="targets captured")
     ax2.step(np.arange(steps + 1), fa_curve, where="post", color="tab:red", ls="--",
              label="false alarms")
-    ax2.axhline(result.metrics["targets"], color="grey", lw=0.8, ls=":", label="targets")
+    ax2.axhline(result.metrics.targets, color="grey", lw=0.8, ls=":", label="targets")
     ax2.set_xlabel("step")
     ax2.set_ylabel("count")
     ax2.set_title("capture curve")

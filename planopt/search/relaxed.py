@@ -25,10 +25,12 @@ from __future__ import annotations
 
 import time
 import warnings
+from typing import Annotated
 
 import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
+from pydantic import Field
 
 from planopt.search.linear_model import WindowModel, build_model
 from planopt.search.rounding import round_and_repair
@@ -55,7 +57,7 @@ def _timings(problem: cp.Problem) -> dict:
 
 
 class _Relaxation:
-    kind = "relaxed"
+    category = "relaxed"
     model = "uav_search"
 
     def __init__(self, time_limit: float = 10.0, seed: int = 0, verbose: bool = False):
@@ -114,7 +116,7 @@ class QpSolver(_Relaxation):
     name = "qp"
 
     def __init__(self, time_limit: float = 10.0, seed: int = 0, verbose: bool = False,
-                 eps: float = 1e-6):
+                 eps: Annotated[float, Field(gt=0.0, le=1.0)] = 1e-6):
         super().__init__(time_limit, seed, verbose)
         self.eps = float(eps)
 

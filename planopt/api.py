@@ -1,0 +1,120 @@
+"""The public Python API: ``load`` a scenario, ``solve`` it, get a typed ``Result``.
+
+    import planopt
+    result = planopt.solve("scenarios/uav_search_small.yaml", seed=1)
+    result.metrics.targets_captured, result.decisions[0].status
+    print(result.summary())
+
+The CLI, the report engine and the benchmarks are clients of these two functions. Each
+model is a module (``MODELS``) that provides ``MODEL``, ``STEPS_FIELD``,
+``check_scenario(scenario) -> [(field, problem)]``, ``make_scenario_solver(scenario)``,
+``progress_total(scenario)``, ``run_scenario(scenario, solver, tracker) -> Result`` and
+``plot_result(result, path)``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Mapping
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+from planopt.errors import InputError
+from planopt.progress import NULL_TRACKER, Tracker, track
+from planopt.results import Result
+from planopt.scenario import Scenario, load_scenario, parse_scenario, scenario_dict
+from planopt.solvers import check_options, check_solver
+
+MODELS = {"uav_search": "planopt.search.episode",
+          "robot_assignment": "planopt.assign.episode"}
+
+ScenarioLike = Scenario | str | Path | Mapping[str, Any] | None
+
+
+def model_module(model: str) -> ModuleType:
+    """The module that runs scenarios of ``model`` (a key of ``MODELS``)."""
+    return importlib.import_module(MODELS[model])
+
+
+def _model_problems(scenario: Scenario) -> list[tuple[str | None, str]]:
+    """The model's and the solver's checks of a scenario the schema accepted."""
+    problems = list(model_module(scenario.kind).check_scenario(scenario))
+    try:
+        check_solver(scenario.solver.name, scenario.kind)
+        check_options(scenario.solver.name, scenario.solver.options, scenario.kind)
+    except InputError as exc:
+        problems += exc.problems
+    return problems
+
+
+def load(scenario: ScenarioLike = None, *, overrides: Mapping[str, Any] | None = None,
+         source: str | None = None) -> Scenario:
+    """A scenario checked by the schema, then by its model (e.g. trapped UAV starts), then
+    by its solver (name and options); raises one InputError listing every problem.
+
+    ``scenario``: a YAML path, a mapping as read from YAML, a Scenario, or None (the
+    packaged default). ``overrides``: dotted fields, e.g. ``{"solver.name": "milp"}``.
+    """
+    if isinstance(scenario, str | Path) or scenario is None:
+        loaded = load_scenario(scenario, overrides=overrides)
+        source = source or str(scenario or "default scenario")
+    else:
+        raw = scenario_dict(scenario) if not isinstance(scenario, Mapping) else dict(scenario)
+        source = source or "<scenario>"
+        loaded = parse_scenario(raw, source=source, overrides=overrides)
+    problems = _model_problems(loaded)
+    if problems:
+        raise InputError("", source=source, problems=problems)
+    return loaded
+
+
+def _overrides(model: str, solver: str | None, seed: int | None, steps: int | None,
+               options: Mapping[str, Any] | None) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if solver is not None:
+        out["solver.name"] = solver
+    if seed is not None:
+        out["seed"] = seed
+    if steps is not None:
+        out[model_module(model).STEPS_FIELD] = steps
+    if options is not None:
+        out["solver.options"] = dict(options)
+    return out
+
+
+def _model_of(scenario: ScenarioLike) -> str | None:
+    if isinstance(scenario, Mapping):
+        return scenario.get("kind")
+    if isinstance(scenario, str | Path) or scenario is None:
+        return None
+    return scenario.kind
+
+
+def solve(scenario: ScenarioLike = None, *, solver: str | None = None, seed: int | None = None,
+          steps: int | None = None, options: Mapping[str, Any] | None = None,
+          progress: bool | Tracker = False) -> Result:
+    """Run ``scenario`` (see ``load``) and return what the team achieved.
+
+    ``solver``, ``seed``, ``steps`` (the episode length; 1 solves only the first window)
+    and ``options`` (the solver's options, replacing the file's) override the scenario.
+    ``progress``: True shows a progress bar on stderr; a Tracker is advanced instead.
+    Bad input raises InputError; nothing is run before every check has passed.
+    """
+    if solver is seed is steps is options is None:
+        loaded = load(scenario)
+    else:
+        model = _model_of(scenario) or load(scenario).kind
+        loaded = load(scenario, overrides=_overrides(model, solver, seed, steps, options))
+    module = model_module(loaded.kind)
+    built = module.make_scenario_solver(loaded)
+    if isinstance(progress, Tracker):
+        return module.run_scenario(loaded, built, tracker=progress)
+    label = f"{loaded.solver.name} on {loaded.name}"
+    with track(module.progress_total(loaded), label, quiet=not progress) as tracker:
+        return module.run_scenario(loaded, built, tracker=tracker or NULL_TRACKER)
+
+
+def plot(result: Result, path: str | Path) -> None:
+    """Draw a run into a PNG (written atomically)."""
+    model_module(result.model).plot_result(result, path)
