@@ -1,4 +1,5 @@
-"""Dispatch rules for robot-task assignment (DESIGN 4.2): nearest pair first, priority first."""
+"""Dispatch rules for robot-task assignment (docs/design.md §4.2): nearest pair first,
+priority first."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""IM-CSPH greedy receding horizon (DESIGN 3.5) and its ablations."""
+"""IM-CSPH greedy receding horizon (docs/design.md §3.5) and its ablations."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Simple search baselines: one-step greedy, Z-shaped sweep, random (DESIGN 3.5)."""
+"""Simple search baselines: one-step greedy, Z-shaped sweep, random (docs/design.md §3.5)."""
 
 from __future__ import annotations
 

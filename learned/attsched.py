@@ -100,7 +100,7 @@ class Config:
     scheduler_loss: Literal["paper", "cost", "optimal"] = "paper"
     """``paper``: eq. 8, sum over the batch of ||p_sch - p||^2 (matches priorities, not
     costs). ``cost`` (ours, cost-aware): KL(softmax(-C_i / cost_temperature) || δ_i) per
-    robot, C_ij = p_j d_ij (DESIGN 4.2), so -log δ fits the costs up to a per-robot
+    robot, C_ij = p_j d_ij (docs/design.md §4.2), so -log δ fits the costs up to a per-robot
     constant and Hungarian decoding of δ approaches the exact optimum. ``optimal`` (ours):
     cross-entropy of δ_i against the robot's task in the exact min-cost assignment."""
     scheduler_steps: int = 1
@@ -274,7 +274,7 @@ def optimal_scheduler_loss(logits: torch.Tensor, optimal_task: torch.Tensor) -> 
 
 
 def assignment_cost_matrix(robots: np.ndarray, tasks: np.ndarray) -> np.ndarray:
-    """C_ij = p_j d_ij (DESIGN 4.2, straight-line distance): robots (B, n, >=2) and tasks
+    """C_ij = p_j d_ij (docs/design.md §4.2, straight-line distance): robots (B, n, >=2) and tasks
     (B, M, 3) -> (B, n, M). The same formula as ``planopt.assign.costs.cost_matrix``,
     vectorised over the batch (a test checks they agree)."""
     diff = robots[:, :, None, :2] - tasks[:, None, :, :2]
@@ -716,7 +716,7 @@ def evaluate(learner: Learner, env, seed: int, decode_how: str | None = None
 def assignment_quality(shop, assignment: np.ndarray) -> dict[str, float]:
     """B first decisions (B, n) machine indices against the exact optimum on the same
     states, both costed by planopt's evaluator (``batch_assignment_cost``; a task named
-    by two robots counts once, DESIGN 4.2).
+    by two robots counts once, docs/design.md §4.2).
 
     Returns ``optimal_rate`` (share within 1e-9 relative of the optimum), ``mean_gap``
     (mean relative gap (cost - optimum) / optimum), ``mean_cost``, ``mean_optimal_cost``

@@ -194,7 +194,7 @@ def _parser(algorithm: str) -> argparse.ArgumentParser:
                     " learned/attsched.py Config for every field).")
     parser.add_argument("--config", help="YAML mapping of Config fields")
     parser.add_argument("--scenario", help="robot_assignment scenario YAML whose world to"
-                        " train on (default: the paper's shop, DESIGN 4.1 defaults)")
+                        " train on (default: the paper's shop, docs/design.md §4.1 defaults)")
     parser.add_argument("--episodes", type=int, help="training episodes (default 50000)")
     parser.add_argument("--seed", type=int, help="random seed (default 0)")
     parser.add_argument("--out", help="run folder (default runs/ALGORITHM-seedN)")

@@ -1,4 +1,4 @@
-"""Scenario YAML -> validated, frozen config objects (DESIGN section 2).
+"""Scenario YAML -> validated, frozen config objects (docs/design.md §2).
 
 Every field has a default, a unit and an allowed range; unknown keys are errors. Problems
 are reported as ``InputError`` naming the file and the dotted field path.
@@ -49,7 +49,7 @@ class _Spec(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-# ---------------------------------------------------------------- uav_search (DESIGN 3)
+# ---------------------------------------------------------------- uav_search (docs/design.md §3)
 
 
 class UavTypeSpec(_Spec):
@@ -268,7 +268,7 @@ class UavSearchScenario(_Spec):
         return self
 
 
-# ---------------------------------------------------------- robot_assignment (DESIGN 4)
+# ---------------------------------------------------------- robot_assignment (docs/design.md §4)
 
 ARENA = 1.0  # the arena is [-ARENA, ARENA]^2
 

@@ -1,4 +1,4 @@
-"""The evaluator's J against a direct, loop-by-loop computation of DESIGN 3.4."""
+"""The evaluator's J against a direct, loop-by-loop computation of docs/design.md §3.4."""
 
 import math
 

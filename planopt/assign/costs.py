@@ -1,4 +1,4 @@
-"""The assignment objective (DESIGN 4.2), the single source of truth for every assigner.
+"""The assignment objective (docs/design.md §4.2), the single source of truth for every assigner.
 
 Tasks are the needing machines. Robot i on task j costs C_ij = p_j * d_ij (priority times
 straight-line distance, arena units); a task nobody serves costs p_j * D, D = 2 sqrt(2)

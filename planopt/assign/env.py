@@ -1,4 +1,4 @@
-"""The job-shop environment: B episodes stepped at once with MPE physics (DESIGN 4.1).
+"""The job-shop environment: B episodes stepped at once with MPE physics (docs/design.md §4.1).
 
 Physics follow PettingZoo mpe2's ``simple_spread_v3`` (``_mpe_utils/core.py``) exactly:
 force = 5 * action (+ soft contact forces), then position += velocity * dt,
@@ -249,7 +249,7 @@ class JobShopEnv:
         return force
 
     def _reward(self) -> tuple[np.ndarray, dict]:
-        """Team reward (B,) of the current state (DESIGN 4.1) and the contact counts."""
+        """Team reward (B,) of the current state (docs/design.md §4.1) and the contact counts."""
         geo = self._geometry()
         dist = geo["rm_dist"]                                                   # (n, m, B)
         weight = 1.0 + self.priority_weight * self._priority                    # (m, B)

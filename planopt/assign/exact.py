@@ -1,4 +1,5 @@
-"""Exact assigners (DESIGN 4.2): the Hungarian method and a CP-SAT model with side constraints.
+"""Exact assigners (docs/design.md §4.2): the Hungarian method and a CP-SAT model with side
+constraints.
 
 Both solve: each robot at most one task, each task at most one robot, min(n, m_Y) tasks
 served, minimise sum p_j d_ij over served + p_j D over unserved tasks. Written as
@@ -106,7 +107,7 @@ class MilpSolver:
                  num_workers: Annotated[int, Field(ge=1, le=64)] = 1):
         """forbidden: [robot, machine] pairs that may not be matched; capabilities: per robot
         the machines it can serve (None = any); must_serve: machines that must be served;
-        serve_all: serve exactly min(n, m_Y) tasks (DESIGN 4.2) rather than at most;
+        serve_all: serve exactly min(n, m_Y) tasks (docs/design.md §4.2) rather than at most;
         num_workers: CP-SAT search workers (1 is deterministic)."""
         self.forbidden = [tuple(int(v) for v in p) for p in forbidden]
         self.capabilities = capabilities

@@ -13,7 +13,7 @@ from planopt.solvers import Decision, Status, relative_gap
 
 @dataclass(frozen=True)
 class AssignmentProblem:
-    """One episode's state at a decision step (DESIGN 4.2). Arena units.
+    """One episode's state at a decision step (docs/design.md §4.2). Arena units.
 
     robot_pos (n, 2), machine_pos (m, 2), needs (m,) bool, priority (m,) (0 where a machine
     needs nothing, summing to 1 over the needing ones). ``step`` is the env step the

@@ -11,6 +11,7 @@ import warnings
 from typing import Any
 
 import numpy as np
+
 try:
     from gymnasium import spaces
     from pettingzoo import ParallelEnv

@@ -1,4 +1,5 @@
-"""Relaxed assigners (DESIGN 4.2): the assignment LP (Clarabel) and a regularised QP (OSQP).
+"""Relaxed assigners (docs/design.md §4.2): the assignment LP (Clarabel) and a regularised QP
+(OSQP).
 
 Both relax x_ij in {0, 1} to [0, 1] over the constraints of ``exact``, then round by a
 maximum-weight matching on x (so a rounded plan is always a valid assignment) and report

@@ -130,9 +130,9 @@ def build(suite: Suite, run: SuiteRun, info: RunInfo, out_dir: Path) -> list[Blo
     blocks += [Heading(2, "Results"),
                Paragraph("Every run is one scenario x solver x seed; `results.csv` has a row per"
                          " run, `timing.csv` its wall-clock times, `runs/KEY.json` its full"
-                         " result. uav_search: mean window J is the objective of DESIGN 3.4 at"
-                         " each window; robot_assignment: the gap is the first decision's cost"
-                         " over the optimal assignment's, minus 1.")]
+                         " result. uav_search: mean window J is the objective of docs/design.md"
+                         " §3.4 at each window; robot_assignment: the gap is the first"
+                         " decision's cost over the optimal assignment's, minus 1.")]
     blocks += summary_blocks(suite.scenarios, outcomes, suite.baselines)
     by_group = groups(outcomes)
     first_seed = suite.seeds[0]

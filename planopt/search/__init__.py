@@ -1,1 +1,1 @@
-"""Model A: UAV collaborative search (IM-CSPH), DESIGN section 3."""
+"""Model A: UAV collaborative search (IM-CSPH), docs/design.md §3."""

@@ -1,4 +1,4 @@
-"""`milp`: the joint window solved exactly with CP-SAT (DESIGN 3.5).
+"""`milp`: the joint window solved exactly with CP-SAT (docs/design.md §3.5).
 
 The model is ``linear_model.WindowModel``: path binaries y (exactly one per UAV), vertex
 and swap conflicts as at-most-one rows, cover binaries z only on contested cells, dominated

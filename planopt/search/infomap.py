@@ -1,4 +1,4 @@
-"""The information map (DESIGN 3.3): target probability p, uncertainty chi, pheromone s.
+"""The information map (docs/design.md §3.3): target probability p, uncertainty chi, pheromone s.
 
 All updates are whole-array numpy operations; none loops over cells.
 """

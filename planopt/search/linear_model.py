@@ -1,5 +1,5 @@
 """The window objective J as a model linear in path binaries plus cover binaries on contested
-cells (DESIGN 3.5); shared by the exact (CP-SAT) and relaxed (LP, QP) solvers.
+cells (docs/design.md §3.5); shared by the exact (CP-SAT) and relaxed (LP, QP) solvers.
 
 The model's paths of all UAVs are numbered flat: path p is window path ``path_index[p]`` of
 UAV ``path_uav[p]``; paths another path of the same UAV dominates are left out (see

@@ -1,4 +1,4 @@
-"""Feasible H-step paths under the turn limit and the grid (DESIGN 3.1, 3.4).
+"""Feasible H-step paths under the turn limit and the grid (docs/design.md §3.1, §3.4).
 
 Path shapes depend only on (heading, H, turn limit), so their offsets and the union of
 their footprints are built once and cached; placing them at a UAV's cell is a vectorised

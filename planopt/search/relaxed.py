@@ -1,4 +1,4 @@
-"""`lp` and `qp`: relaxations of the window model (DESIGN 3.5) through cvxpy, each giving a
+"""`lp` and `qp`: relaxations of the window model (docs/design.md §3.5) through cvxpy, each giving a
 bound and a plan by rounding with conflict repair (``rounding.round_and_repair``).
 
 Both keep one path per UAV (sum_k y_ik = 1) and the conflict rows, with 0 <= y <= 1. They

@@ -1,4 +1,4 @@
-"""The simulated search world (DESIGN 3.1-3.3): UAVs, moving targets, sensing, the map.
+"""The simulated search world (docs/design.md §3.1-§3.3): UAVs, moving targets, sensing, the map.
 
 One step: UAVs take their planned move; targets move; the map predicts target motion
 (compensation); every UAV observes its footprint (Bayes update, uncertainty, pheromone);
