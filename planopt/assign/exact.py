@@ -141,7 +141,7 @@ class MilpSolver:
         weights = np.rint(reduced * scale).astype(np.int64)
         model = cp_model.CpModel()
         pairs = [(i, k) for i in range(n) for k in range(problem.n_tasks) if allowed[i, k]]
-        x = {(i, k): model.NewBoolVar(f"x_{i}_{k}") for i, k in pairs}
+        x = {(i, k): model.new_bool_var(f"x_{i}_{k}") for i, k in pairs}
         by_robot: list[list] = [[] for _ in range(n)]
         by_task: list[list] = [[] for _ in range(problem.n_tasks)]
         for (i, k), var in x.items():
@@ -149,25 +149,25 @@ class MilpSolver:
             by_task[k].append(var)
         for vars_ in by_robot:
             if len(vars_) > 1:
-                model.AddAtMostOne(vars_)
+                model.add_at_most_one(vars_)
         for vars_ in by_task:
             if len(vars_) > 1:
-                model.AddAtMostOne(vars_)
+                model.add_at_most_one(vars_)
         for k in must:
             if not by_task[k]:
                 return problem.decision([-1] * n, "infeasible", started,
                                         info={"reason": f"no robot may serve machine"
                                                         f" {int(tasks[k])}"})
-            model.AddExactlyOne(by_task[k])
+            model.add_exactly_one(by_task[k])
         served = min(n, problem.n_tasks)
         if self.serve_all:
-            model.Add(sum(x.values()) == served)
-        model.Minimize(sum(int(weights[i, k]) * var for (i, k), var in x.items()))
+            model.add(sum(x.values()) == served)
+        model.minimize(sum(int(weights[i, k]) * var for (i, k), var in x.items()))
         # Hint the Hungarian's matching: optimal whenever the side constraints allow it.
         for i, j in enumerate(hungarian_assignment(problem)):
             for k in range(problem.n_tasks):
                 if (i, k) in x:
-                    model.AddHint(x[i, k], int(j == tasks[k]))
+                    model.add_hint(x[i, k], int(j == tasks[k]))
         solver = cp_model.CpSolver()
         solver.parameters.max_time_in_seconds = max(self.time_limit - (time.perf_counter()
                                                                        - started), 0.01)
@@ -178,19 +178,19 @@ class MilpSolver:
         solver.parameters.cp_model_presolve = False
         solver.parameters.linearization_level = 2
         solver.parameters.random_seed = self.seed
-        code = solver.Solve(model)
-        info = {"cp_sat_status": solver.StatusName(code), "variables": len(x)}
+        code = solver.solve(model)
+        info = {"cp_sat_status": solver.status_name(code), "variables": len(x)}
         if code == cp_model.INFEASIBLE or code == cp_model.MODEL_INVALID:
             return problem.decision([-1] * n, "infeasible", started, info=info)
         if code not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
             return problem.decision([-1] * n, "time_limit", started, info=info)
-        chosen = [(i, k) for (i, k), var in x.items() if solver.Value(var)]
+        chosen = [(i, k) for (i, k), var in x.items() if solver.value(var)]
         plan = problem.assignment_from_pairs([i for i, _ in chosen], [k for _, k in chosen])
         slack = problem.n_tasks * 0.5 / scale
-        bound = float(problem.unserved.sum() + solver.BestObjectiveBound() / scale - slack)
+        bound = float(problem.unserved.sum() + solver.best_objective_bound / scale - slack)
         objective = problem.cost(plan)
         bound = min(bound, objective)
         # The model's own value, to check against the evaluator (they agree to the rounding).
-        info["model_objective"] = float(problem.unserved.sum() + solver.ObjectiveValue() / scale)
+        info["model_objective"] = float(problem.unserved.sum() + solver.objective_value / scale)
         status = "optimal" if code == cp_model.OPTIMAL else "feasible"
         return problem.decision(plan, status, started, bound=bound, info=info)

@@ -196,37 +196,10 @@ class MilpSolver:
         np.maximum.at(worst_neg, uav_of, np.maximum(-gain_res, 0.0))
         rounding_neg = worst_neg.sum() + np.maximum(-value_res, 0.0).sum() + slack
 
-        cp = cp_model.CpModel()
-        proto = cp.proto
-        for _ in range(len(paths) + len(cells)):
-            var = proto.variables.add()
-            var.domain.extend([0, 1])
-        z0 = len(paths)  # variable index of the first cover binary
         local = np.searchsorted(paths, np.arange(model.n_paths))  # flat -> local (on paths)
-        for u in range(len(uavs)):
-            proto.constraints.add().exactly_one.literals.extend(
-                np.flatnonzero(uav_of == u).tolist())
-        for r in range(conflicts.shape[0]):
-            idx = conflicts.indices[conflicts.indptr[r]:conflicts.indptr[r + 1]]
-            proto.constraints.add().at_most_one.literals.extend(idx.tolist())
-        for c in range(len(cells)):  # z_c <= sum of the paths covering c
-            idx = cover.indices[cover.indptr[c]:cover.indptr[c + 1]]
-            lin = proto.constraints.add().linear
-            lin.vars.extend([*idx.tolist(), z0 + c])
-            lin.coeffs.extend([1] * len(idx) + [-1])
-            lin.domain.extend([0, len(idx)])
-        # CP-SAT minimises: minimise -(scaled J); objective_value is reported un-negated
-        obj = proto.objective
-        obj.vars.extend(range(len(paths) + len(cells)))
-        obj.coeffs.extend((-np.concatenate([gain_int, value_int])).astype(np.int64).tolist())
-        obj.scaling_factor = -1.0
-        hint_local = local[hint_paths]
         hint_y = np.zeros(len(paths), dtype=np.int64)
-        hint_y[hint_local] = 1
-        hint_z = (cover @ hint_y > 0).astype(np.int64)
-        proto.solution_hint.vars.extend(range(len(paths) + len(cells)))
-        proto.solution_hint.values.extend(np.concatenate([hint_y, hint_z]).tolist())
-
+        hint_y[local[hint_paths]] = 1
+        cp = group_model(uav_of, conflicts, cover, gain_int, value_int, hint_y)
         solver = cp_model.CpSolver()
         prm = solver.parameters
         prm.max_time_in_seconds = budget
@@ -263,6 +236,73 @@ class MilpSolver:
                            model_value=float(plan_int) / scale,
                            rounding=rounding_pos + rounding_neg, proven=proven,
                            timed_out=timed_out)
+
+
+def group_model(uav_of: np.ndarray, conflicts, cover, gain_int: np.ndarray,
+                value_int: np.ndarray, hint_y: np.ndarray) -> cp_model.CpModel:
+    """One group's CP-SAT model (``linear_model.WindowModel`` restricted to the group).
+
+    Variables: y[p] per path of the group (``uav_of[p]`` its UAV), z[c] per contested cell.
+    (1) ``one_path[u]``: sum of y over UAV u's paths = 1;
+    (2) ``conflict[r]``: at most one path of conflict row r (vertex or swap);
+    (3) ``cover[c]``: z[c] <= sum of y over the paths covering c.
+    Objective: maximise gain_int . y + value_int . z (the scaled J, integers). Hint:
+    ``hint_y`` and the cells it covers.
+
+    The one place that writes the raw proto: on the default scenario at H = 5 (10 windows,
+    median 864 paths x 242 cells) this builds in 4.3 ms, the same model through the named
+    cp_model API (``group_model_named``) in 24.4 ms, 5.7x, against a median ``milp``
+    decision of about 42 ms; both reach the same proven optimum on every window
+    (``planopt bench cpsat_builder``, 2026-12-16, load 0.7)."""
+    cp = cp_model.CpModel()
+    proto = cp.proto
+    n_y, n_z = len(uav_of), len(value_int)
+    for _ in range(n_y + n_z):
+        var = proto.variables.add()
+        var.domain.extend([0, 1])
+    for u in range(int(uav_of.max()) + 1 if n_y else 0):                    # (1)
+        proto.constraints.add().exactly_one.literals.extend(np.flatnonzero(uav_of == u).tolist())
+    for r in range(conflicts.shape[0]):                                      # (2)
+        idx = conflicts.indices[conflicts.indptr[r]:conflicts.indptr[r + 1]]
+        proto.constraints.add().at_most_one.literals.extend(idx.tolist())
+    for c in range(n_z):                                                     # (3)
+        idx = cover.indices[cover.indptr[c]:cover.indptr[c + 1]]
+        lin = proto.constraints.add().linear
+        lin.vars.extend([*idx.tolist(), n_y + c])
+        lin.coeffs.extend([1] * len(idx) + [-1])
+        lin.domain.extend([0, len(idx)])
+    # CP-SAT minimises: minimise -(scaled J); objective_value is reported un-negated
+    obj = proto.objective
+    obj.vars.extend(range(n_y + n_z))
+    obj.coeffs.extend((-np.concatenate([gain_int, value_int])).astype(np.int64).tolist())
+    obj.scaling_factor = -1.0
+    hint_z = (cover @ hint_y > 0).astype(np.int64)
+    proto.solution_hint.vars.extend(range(n_y + n_z))
+    proto.solution_hint.values.extend(np.concatenate([hint_y, hint_z]).tolist())
+    return cp
+
+
+def group_model_named(uav_of: np.ndarray, conflicts, cover, gain_int: np.ndarray,
+                      value_int: np.ndarray, hint_y: np.ndarray) -> cp_model.CpModel:
+    """``group_model`` through the cp_model API with named variables and constraints (the
+    same model; for reading and for bench/cpsat_builder.py)."""
+    cp = cp_model.CpModel()
+    y = [cp.new_bool_var(f"y[{p}]") for p in range(len(uav_of))]
+    z = [cp.new_bool_var(f"z[{c}]") for c in range(len(value_int))]
+    for u in range(int(uav_of.max()) + 1 if len(y) else 0):
+        cp.add_exactly_one(y[p] for p in np.flatnonzero(uav_of == u)).with_name(f"one_path[{u}]")
+    for r in range(conflicts.shape[0]):
+        idx = conflicts.indices[conflicts.indptr[r]:conflicts.indptr[r + 1]]
+        cp.add_at_most_one(y[p] for p in idx).with_name(f"conflict[{r}]")
+    for c in range(len(z)):
+        idx = cover.indices[cover.indptr[c]:cover.indptr[c + 1]]
+        cp.add(z[c] <= sum(y[p] for p in idx)).with_name(f"cover[{c}]")
+    cp.maximize(cp_model.LinearExpr.weighted_sum(y + z, np.concatenate([gain_int, value_int])
+                                                 .astype(np.int64).tolist()))
+    hint_z = (cover @ hint_y > 0).astype(np.int64)
+    for var, value in zip(y + z, np.concatenate([hint_y, hint_z]).tolist(), strict=True):
+        cp.add_hint(var, value)
+    return cp
 
 
 def _unsolved_group(model: WindowModel, uavs: np.ndarray, hint_paths: np.ndarray
