@@ -6,7 +6,7 @@ import json
 import os
 import tempfile
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -30,27 +30,17 @@ class Metrics(Protocol):
 
 
 @dataclass(frozen=True)
-class DecisionRecord:
+class DecisionRecord(Decision):
     """One decision of a run: the solver's ``Decision`` at ``step`` (and, for
     robot_assignment, in ``episode``)."""
 
-    step: int
-    sense: str
-    objective: float
-    status: str
-    plan: Any
-    bound: float | None = None
-    gap: float | None = None
-    solve_s: float = 0.0
-    info: dict | None = None
+    step: int = 0
     episode: int | None = None
 
     @classmethod
     def of(cls, decision: Decision, step: int, episode: int | None = None) -> DecisionRecord:
-        return cls(step=step, sense=decision.sense, objective=decision.objective,
-                   status=decision.status, plan=decision.plan, bound=decision.bound,
-                   gap=decision.gap, solve_s=decision.solve_s, info=decision.info,
-                   episode=episode)
+        given = {f.name: getattr(decision, f.name) for f in fields(Decision)}
+        return cls(**given, step=step, episode=episode)
 
     def to_json(self) -> dict[str, Any]:
         out = {"step": self.step, "sense": self.sense, "objective": self.objective,

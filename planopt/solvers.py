@@ -59,14 +59,6 @@ class Decision:
     solve_s: float = 0.0
     info: dict | None = None
 
-    def to_json(self, step: int) -> dict[str, Any]:
-        out = {"step": step, "sense": self.sense, "objective": self.objective,
-               "bound": self.bound, "gap": self.gap, "status": self.status,
-               "solve_s": self.solve_s, "plan": self.plan}
-        if self.info:
-            out["info"] = self.info
-        return out
-
 
 def relative_gap(objective: float, bound: float | None) -> float | None:
     """|bound - objective| relative to the bound's size; 0 when both are 0."""

@@ -8,8 +8,9 @@ sum_j U_j + sum_ij (C_ij - U_j) x_ij, so a rectangular assignment on C - U is ex
 
 from __future__ import annotations
 
+import functools
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Annotated
 
 import numpy as np
@@ -48,6 +49,19 @@ def empty_decision(problem: AssignmentProblem, started: float) -> Decision | Non
     return problem.decision([-1] * problem.n_robots, "optimal", started, bound="objective")
 
 
+def timed_unless_empty(plan: Callable) -> Callable:
+    """``plan(self, problem)`` of an assigner: starts the clock and answers a problem with no
+    robot or no task itself (optimal: nothing to assign); the wrapped method gets
+    ``(problem, started)`` and sees only problems with both."""
+    @functools.wraps(plan)
+    def wrapper(self, problem: AssignmentProblem) -> Decision:
+        started = time.perf_counter()
+        trivial = empty_decision(problem, started)
+        return trivial if trivial is not None else plan(self, problem, started)
+
+    return wrapper
+
+
 class HungarianSolver:
     """Hungarian method (scipy linear_sum_assignment): exact, proves optimality."""
 
@@ -55,11 +69,8 @@ class HungarianSolver:
     category = "exact"
     model = "robot_assignment"
 
-    def plan(self, problem: AssignmentProblem) -> Decision:
-        started = time.perf_counter()
-        trivial = empty_decision(problem, started)
-        if trivial is not None:
-            return trivial
+    @timed_unless_empty
+    def plan(self, problem: AssignmentProblem, started: float) -> Decision:
         plan = hungarian_assignment(problem)
         # An exact algorithm: its own optimum is the bound (LP duality certifies it).
         return problem.decision(plan, "optimal", started, bound="objective")

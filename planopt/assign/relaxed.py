@@ -8,14 +8,13 @@ the evaluator's cost of the rounded plan.
 
 from __future__ import annotations
 
-import time
 from typing import Annotated
 
 import numpy as np
 from pydantic import Field
 from scipy.optimize import linear_sum_assignment
 
-from planopt.assign.exact import empty_decision, reduced_costs
+from planopt.assign.exact import reduced_costs, timed_unless_empty
 from planopt.assign.problem import AssignmentProblem
 from planopt.solvers import Decision
 
@@ -55,11 +54,8 @@ class LpSolver:
     category = "relaxed"
     model = "robot_assignment"
 
-    def plan(self, problem: AssignmentProblem) -> Decision:
-        started = time.perf_counter()
-        trivial = empty_decision(problem, started)
-        if trivial is not None:
-            return trivial
+    @timed_unless_empty
+    def plan(self, problem: AssignmentProblem, started: float) -> Decision:
         x, value = _relaxation(problem, 0.0, "CLARABEL", {})
         plan = round_matching(problem, x)
         objective = problem.cost(plan)
@@ -88,11 +84,8 @@ class QpSolver:
         self.regularization = float(regularization)
         self.eps = float(eps)
 
-    def plan(self, problem: AssignmentProblem) -> Decision:
-        started = time.perf_counter()
-        trivial = empty_decision(problem, started)
-        if trivial is not None:
-            return trivial
+    @timed_unless_empty
+    def plan(self, problem: AssignmentProblem, started: float) -> Decision:
         x, value = _relaxation(problem, self.regularization, "OSQP",
                                {"eps_abs": self.eps, "eps_rel": self.eps, "max_iter": 20000})
         plan = round_matching(problem, x)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import csv
 import io
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -151,24 +151,34 @@ def _missed(group: list[Outcome]) -> str:
     return " / ".join(parts)
 
 
+def _failed_row(solver: str, group: list[Outcome], metrics: int) -> tuple[str, ...]:
+    """The row of a solver whose every run failed: its name, then ``failed`` per metric."""
+    return (solver, "–", f"0 of {len(group)}") + ("failed",) * metrics
+
+
+def _solver_rows(by_solver: dict[str, list[Outcome]], metrics: int,
+                 row: Callable[[str, list[Outcome]], tuple[str, ...]]) -> tuple[tuple, ...]:
+    """One row per solver: ``row(solver, successful runs)``, or a failed row."""
+    return tuple(row(solver, ok) if (ok := _ok(group)) else _failed_row(solver, group, metrics)
+                 for solver, group in by_solver.items())
+
+
+def _search_row(solver: str, ok: list[Outcome]) -> tuple[str, ...]:
+    targets = ok[0].record.result["metrics"]["targets"]
+    return (solver, ok[0].record.result["solver"]["category"], str(len(ok)),
+            fmt(*_metric(ok, "targets_captured")) + f" / {targets}",
+            fmt(*_metric(ok, "false_alarms")),
+            fmt(*_metric(ok, "false_share", 100.0), spec="{:.0f}"),
+            _missed(ok),
+            fmt(*_metric(ok, "coverage", 100.0), spec="{:.1f}"),
+            fmt(*_metric(ok, "mean_time_to_capture"), spec="{:.1f}"),
+            fmt(*_metric(ok, "mean_objective"), spec="{:.3f}"),
+            fmt(*_metric(ok, "mean_gap", 100.0), spec="{:.3f}"),
+            _decision_ms(ok))
+
+
 def search_table(label: str, by_solver: dict[str, list[Outcome]]) -> Table:
-    rows = []
-    for solver, group in by_solver.items():
-        ok = _ok(group)
-        if not ok:
-            rows.append((solver, "–", f"0 of {len(group)}") + ("failed",) * 9)
-            continue
-        targets = ok[0].record.result["metrics"]["targets"]
-        rows.append((solver, ok[0].record.result["solver"]["category"], str(len(ok)),
-                     fmt(*_metric(ok, "targets_captured")) + f" / {targets}",
-                     fmt(*_metric(ok, "false_alarms")),
-                     fmt(*_metric(ok, "false_share", 100.0), spec="{:.0f}"),
-                     _missed(ok),
-                     fmt(*_metric(ok, "coverage", 100.0), spec="{:.1f}"),
-                     fmt(*_metric(ok, "mean_time_to_capture"), spec="{:.1f}"),
-                     fmt(*_metric(ok, "mean_objective"), spec="{:.3f}"),
-                     fmt(*_metric(ok, "mean_gap", 100.0), spec="{:.3f}"),
-                     _decision_ms(ok)))
+    rows = _solver_rows(by_solver, 9, _search_row)
     return Table(header=("solver", "category", "seeds", "targets captured", "false alarms",
                          "false share %", "missed: never / radar / optical",
                          "coverage %", "time to capture", "mean window J", "mean gap %",
@@ -204,25 +214,23 @@ def paired_table(label: str, by_solver: dict[str, list[Outcome]], baseline: str,
                  caption=f"{label}: paired differences against {baseline}, mean ± 95 % CI")
 
 
+def _assign_row(solver: str, ok: list[Outcome]) -> tuple[str, ...]:
+    episodes = sum(o.record.result["metrics"]["episodes"] for o in ok)
+    return (solver, ok[0].record.result["solver"]["category"],
+            f"{len(ok)} x {episodes // len(ok)}",
+            fmt(*_per_episode(ok, "episode_return")),
+            fmt(*_per_episode(ok, "assignment_cost"), spec="{:.4f}"),
+            fmt(*_per_episode(ok, "assignment_gap"), spec="{:.2%}"),
+            fmt(*_per_episode(ok, "optimal_assignment_rate"), spec="{:.1%}"),
+            fmt(*_per_episode(ok, "service_time"), spec="{:.1f}"),
+            fmt(*_per_episode(ok, "distance_travelled")),
+            fmt(*_per_episode(ok, "penalties"), spec="{:.1f}"),
+            fmt(*_per_episode(ok, "collisions"), spec="{:.1f}"),
+            _decision_ms(ok))
+
+
 def assign_table(label: str, by_solver: dict[str, list[Outcome]]) -> Table:
-    rows = []
-    for solver, group in by_solver.items():
-        ok = _ok(group)
-        if not ok:
-            rows.append((solver, "–", f"0 of {len(group)}") + ("failed",) * 9)
-            continue
-        episodes = sum(o.record.result["metrics"]["episodes"] for o in ok)
-        rows.append((solver, ok[0].record.result["solver"]["category"], f"{len(ok)} x "
-                     f"{episodes // len(ok)}",
-                     fmt(*_per_episode(ok, "episode_return")),
-                     fmt(*_per_episode(ok, "assignment_cost"), spec="{:.4f}"),
-                     fmt(*_per_episode(ok, "assignment_gap"), spec="{:.2%}"),
-                     fmt(*_per_episode(ok, "optimal_assignment_rate"), spec="{:.1%}"),
-                     fmt(*_per_episode(ok, "service_time"), spec="{:.1f}"),
-                     fmt(*_per_episode(ok, "distance_travelled")),
-                     fmt(*_per_episode(ok, "penalties"), spec="{:.1f}"),
-                     fmt(*_per_episode(ok, "collisions"), spec="{:.1f}"),
-                     _decision_ms(ok)))
+    rows = _solver_rows(by_solver, 9, _assign_row)
     return Table(header=("solver", "category", "seeds x episodes", "episode return",
                          "assignment cost", "gap to optimum", "optimal rate", "service time",
                          "distance", "penalties", "collisions", "decision ms (median / max)"),

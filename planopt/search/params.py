@@ -9,8 +9,23 @@ import numpy as np
 from planopt.scenario import ConfirmSpec, UavSearchScenario
 
 
+class TeamOnGrid:
+    """``n_uavs`` and ``n_cells`` of a dataclass with ``uav_type`` (n,) and ``shape`` (Ly, Lx)."""
+
+    uav_type: np.ndarray
+    shape: tuple[int, int]
+
+    @property
+    def n_uavs(self) -> int:
+        return len(self.uav_type)
+
+    @property
+    def n_cells(self) -> int:
+        return self.shape[0] * self.shape[1]
+
+
 @dataclass(frozen=True, eq=False)
-class SearchParams:
+class SearchParams(TeamOnGrid):
     """Everything the world and the planners need, as arrays.
 
     Maps are (Ly, Lx). Per-type arrays are indexed by the type index of ``type_names``;
@@ -44,14 +59,6 @@ class SearchParams:
     confirmer_types: tuple[int, ...] = ()  # type indices that take hand-offs
     decisive_types: tuple[int, ...] = ()   # type indices of the highest odds ratio P_D / P_F
     belief: str = "world"                  # the planner's map: world | calibrated
-
-    @property
-    def n_uavs(self) -> int:
-        return len(self.uav_type)
-
-    @property
-    def n_cells(self) -> int:
-        return self.shape[0] * self.shape[1]
 
     @property
     def calibrated_prior(self) -> float:

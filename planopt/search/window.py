@@ -15,13 +15,13 @@ import numpy as np
 from planopt.search import cue, objective
 from planopt.search.grid import subzones
 from planopt.search.infomap import InfoMap, compensate
-from planopt.search.params import SearchParams
+from planopt.search.params import SearchParams, TeamOnGrid
 from planopt.search.paths import covered_cells, feasible_paths
 from planopt.solvers import Decision, relative_gap
 
 
 @dataclass(frozen=True, eq=False)
-class Window:
+class Window(TeamOnGrid):
     """One decision. n UAVs, N = Ly*Lx cells, K_i paths of H steps for UAV i.
 
     Flat cell index is y*Lx + x. ``covered[i][k]`` lists (padded with -1) the distinct cells
@@ -66,14 +66,6 @@ class Window:
     cue_gain: tuple[np.ndarray, ...] = ()   # (K_i,) JH per path, weights included
     mode: str = "paper"                     # objective mode: paper | confirm
     handoff: dict | None = None             # the hand-off assignment (mode confirm)
-
-    @property
-    def n_uavs(self) -> int:
-        return len(self.uav_type)
-
-    @property
-    def n_cells(self) -> int:
-        return self.shape[0] * self.shape[1]
 
     @property
     def start_cell(self) -> np.ndarray:
