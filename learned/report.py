@@ -15,12 +15,14 @@ episodes (same scenario seed, so the same states).
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import re
 from pathlib import Path
 
 import numpy as np
+
+from planopt.report.training import read_log
+from planopt.results import save_figure
 
 VARIANT_LABELS = {"att-sched": "Att-Sched (paper: eq. 8 loss, argmax)",
                   "maddpg": "MADDPG (paper's baseline)",
@@ -37,8 +39,7 @@ def read_runs(runs: Path) -> dict[str, dict[int, list[dict[str, float]]]]:
         match = re.fullmatch(r"(.+)-seed(\d+)", name)
         if not match:
             continue
-        rows = [{k: float(v) if v != "" else float("nan") for k, v in row.items()}
-                for row in csv.DictReader(log.open())]
+        rows = read_log(log)
         out.setdefault(match[1], {})[int(match[2])] = rows
     return out
 
@@ -109,8 +110,7 @@ def curves(runs: Path, out: Path) -> dict:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
-    out.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out / "training_curves.png", dpi=130)
+    save_figure(fig, out / "training_curves.png", dpi=130)
     (out / "curves_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 
@@ -122,8 +122,7 @@ def full_schedule(log: Path, out: Path, reference: float | None = None) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = [{k: float(v) if v != "" else float("nan") for k, v in row.items()}
-            for row in csv.DictReader(log.open())]
+    rows = read_log(log)
     episodes = [r["episodes"] for r in rows]
     fig, ax = plt.subplots(figsize=(7, 3.6))
     ax.plot(episodes, [r["eval_return"] for r in rows], marker="o", ms=3,
@@ -138,7 +137,7 @@ def full_schedule(log: Path, out: Path, reference: float | None = None) -> dict:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
-    fig.savefig(out / "full_schedule.png", dpi=130)
+    save_figure(fig, out / "full_schedule.png", dpi=130)
     last = rows[-1]
     return {"episodes": int(last["episodes"]), "env_steps": int(last["env_steps"]),
             "updates": int(last["updates"]), "wall_s": last["wall_s"],

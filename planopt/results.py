@@ -133,13 +133,14 @@ def timing_rows(result: Result) -> list[tuple[str, str]]:
 
 
 def save_figure(fig, path: str | Path, dpi: int = 110) -> None:
-    """Render a matplotlib figure to PNG and write it atomically; closes the figure."""
+    """Render a matplotlib figure to PNG and write it atomically; closes the figure. No
+    software or date stamp, so the same figure gives the same bytes from run to run."""
     import io
 
     import matplotlib.pyplot as plt
 
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi)
+    fig.savefig(buffer, format="png", dpi=dpi, metadata={"Software": None})
     plt.close(fig)
     atomic_write_bytes(path, buffer.getvalue())
 

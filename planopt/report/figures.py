@@ -6,14 +6,13 @@ draw for it. A solver keeps one colour across every figure of a report.
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
 
 from planopt.report.document import Figure
 from planopt.report.runner import Outcome
-from planopt.results import atomic_write_bytes
+from planopt.results import save_figure
 from planopt.search.metrics import capture_curve
 from planopt.stats import band, mean_ci, performance_profile
 
@@ -41,11 +40,7 @@ class Palette:
 
 
 def _save(fig, out_dir: Path, name: str) -> str:
-    buffer = io.BytesIO()
-    # A fixed creation date keeps the PNG bytes the same from one run to the next.
-    fig.savefig(buffer, format="png", dpi=100, metadata={"Software": None})
-    _plt().close(fig)
-    atomic_write_bytes(out_dir / name, buffer.getvalue())
+    save_figure(fig, out_dir / name, dpi=100)
     return name
 
 

@@ -12,15 +12,34 @@ from planopt.report.suite import TrainingLogs
 Y_DEFAULTS = ("eval_return", "return", "episode_return", "mean_return")
 
 
-def _read(path: str, x: str, y: str | None) -> tuple[str, np.ndarray, np.ndarray] | None:
+def _number(text: str | None) -> float:
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return float("nan")
+
+
+def read_log(path: str | Path) -> list[dict[str, float]]:
+    """A training log's rows (``planopt train``'s log.csv) as numbers; a blank or non-numeric
+    cell is NaN."""
     with Path(path).open(newline="") as handle:
-        rows = list(csv.DictReader(handle))
+        return [{k: _number(v) for k, v in row.items() if isinstance(k, str)}
+                for row in csv.DictReader(handle)]
+
+
+def _read(path: str, x: str, y: str | None) -> tuple[str, np.ndarray, np.ndarray] | None:
+    """(y column, x, y) of one log, or None where it is unreadable or lacks the columns
+    (a report draws curves only where logs exist)."""
+    try:
+        rows = read_log(path)
+    except (OSError, UnicodeDecodeError, csv.Error):
+        return None
     if not rows or x not in rows[0]:
         return None
     column = y or next((c for c in Y_DEFAULTS if c in rows[0]), None)
     if column is None or column not in rows[0]:
         return None
-    points = [(float(r[x]), float(r[column])) for r in rows if r[x] != "" and r[column] != ""]
+    points = [(r[x], r[column]) for r in rows if np.isfinite(r[x]) and np.isfinite(r[column])]
     if not points:
         return None
     xs, ys = np.array(points).T
