@@ -150,8 +150,31 @@ class Config:
                 problems.append(f"{name} must be > 0, got {getattr(self, name)}")
         if self.action_noise < 0 or self.actor_reg < 0 or self.learning_starts < 0:
             problems.append("action_noise, actor_reg and learning_starts must be >= 0")
+        problems += self._limit_problems()
         if problems:
             raise ValueError("; ".join(problems))
+
+    def _limit_problems(self) -> list[str]:
+        """Finite numbers, and sizes a 2-core, few-GB machine can hold (the replay buffer
+        alone is about 1 KB a transition for the paper's shop)."""
+        problems = [f"{f.name} must be a finite number, got {getattr(self, f.name)}"
+                    for f in fields(self) if isinstance(getattr(self, f.name), float)
+                    and not math.isfinite(getattr(self, f.name))]
+        limits = {"seed": 2**32 - 1, "episodes": 10**8, "batch_size": 10**6,
+                  "buffer_size": 5_000_000, "encoder_units": 4096, "query_units": 4096,
+                  "n_envs": 100_000, "eval_episodes": 100_000, "scheduler_steps": 1000,
+                  "threads": 256, "learning_starts": 10**9, "update_every": 10**9,
+                  "eval_every": 10**9, "checkpoint_every": 10**9}
+        problems += [f"{name} must be at most {top:,}, got {getattr(self, name):,}"
+                     for name, top in limits.items() if getattr(self, name) > top]
+        if self.seed < 0:
+            problems.append(f"seed must be >= 0, got {self.seed}")
+        for name in ("actor_units", "critic_units"):
+            units = getattr(self, name)
+            if not 1 <= len(units) <= 8 or not all(1 <= u <= 4096 for u in units):
+                problems.append(f"{name} must be 1 to 8 layer widths, each 1..4096, got"
+                                f" {list(units)}")
+        return problems
 
     @property
     def uses_scheduler(self) -> bool:

@@ -76,6 +76,16 @@ def evaluation_row(learner, eval_env, config) -> dict[str, Any]:
     return row
 
 
+def _load_resume(path: Path, torch) -> dict[str, Any]:
+    try:
+        return torch.load(path, weights_only=True)
+    except Exception as exc:  # torch raises many kinds for a truncated or foreign file
+        from planopt.errors import InputError
+
+        raise InputError(f"{path} cannot be read ({type(exc).__name__}); the run cannot be"
+                         " resumed: pass --force to start afresh", field="--resume") from None
+
+
 def train(config, world, out: Path, resume: bool = False, quiet: bool = False,
           command: str = "", stop_after: int | None = None) -> dict[str, Any]:
     """Train (or continue) one run into ``out``; returns the last log row.
@@ -100,7 +110,7 @@ def train(config, world, out: Path, resume: bool = False, quiet: bool = False,
     rows: list[dict[str, Any]] = []
     iteration, updates, wall_before, train_before, cpu_before = 0, 0, 0.0, 0.0, 0.0
     if resume:
-        state = torch.load(out / "resume.pt", weights_only=True)
+        state = _load_resume(out / "resume.pt", torch)
         learner.load_training_state(state["learner"])
         iteration, rows = state["iteration"], state["rows"]
         updates, wall_before, train_before = state["updates"], state["wall_s"], state["train_s"]
@@ -208,41 +218,77 @@ def _parser(algorithm: str) -> argparse.ArgumentParser:
     return parser
 
 
-def build_config(algorithm: str, args: argparse.Namespace):
-    """Config from defaults < --config file < --set < --seed/--episodes."""
-    import yaml
+def _config_problems(data: dict[str, Any]) -> list[tuple[str, str]]:
+    """(field, problem) for each value whose type is not its Config field's, strictly
+    (``true`` is not 1, 1.5 is not an integer, a list of ints is not ``abc``)."""
+    import typing
+
+    from pydantic import ConfigDict, TypeAdapter, ValidationError
 
     from learned.attsched import Config
+
+    hints = typing.get_type_hints(Config)
+    problems = []
+    for key, value in data.items():
+        if key not in hints:
+            continue  # Config.from_dict names unknown keys with the allowed ones
+        annotation = hints[key]
+        if typing.get_origin(annotation) is tuple:  # YAML gives lists
+            annotation = list[typing.get_args(annotation)[0]]
+        try:
+            TypeAdapter(annotation, config=ConfigDict(strict=True)).validate_python(value)
+        except ValidationError as exc:
+            problems.append((key, f"{exc.errors()[0]['msg']} (got {value!r})"))
+    return problems
+
+
+def build_config(algorithm: str, args: argparse.Namespace):
+    """Config from defaults < --config file < --set < --seed/--episodes."""
+    from learned.attsched import Config
     from planopt.errors import InputError
+    from planopt.scenario import parse_set_pairs, read_yaml
 
     data: dict[str, Any] = {}
     if args.config:
-        try:
-            loaded = yaml.safe_load(Path(args.config).read_text())
-        except FileNotFoundError:
-            raise InputError("no such file", source=args.config) from None
-        except yaml.YAMLError as exc:
-            raise InputError(f"not valid YAML: {exc}", source=args.config) from None
+        if Path(args.config).is_dir():
+            raise InputError("is a folder; give a YAML file of Config fields",
+                             source=args.config)
+        loaded = read_yaml(args.config)  # size limit, duplicate keys, one-line errors
         if not isinstance(loaded, dict):
             raise InputError("must hold a mapping of Config fields", source=args.config)
         data.update(loaded)
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise InputError(f"{item!r} is not KEY=VALUE", field="--set")
-        data[key.strip()] = yaml.safe_load(value)
-    if data.get("algorithm", algorithm) != algorithm:
-        raise InputError(f"config says algorithm {data['algorithm']!r}, command says"
-                         f" {algorithm!r}", field="algorithm")
-    data["algorithm"] = algorithm
+    data.update(parse_set_pairs(args.set))
     if args.seed is not None:
         data["seed"] = args.seed
     if args.episodes is not None:
         data["episodes"] = args.episodes
+    problems = _config_problems(data)
+    if problems:
+        raise InputError("", source=args.config, problems=problems)
+    if data.get("algorithm", algorithm) != algorithm:
+        raise InputError(f"config says algorithm {data['algorithm']!r}, command says"
+                         f" {algorithm!r}", field="algorithm")
+    data["algorithm"] = algorithm
     try:
         return Config.from_dict(data)
     except (TypeError, ValueError) as exc:
         raise InputError(str(exc), source=args.config, field="config") from None
+
+
+def _saved_run(out: Path):
+    """(Config, world) of the run in ``out`` from its config.json; a missing or damaged
+    file is an InputError that says how to start afresh."""
+    from learned.attsched import Config
+    from planopt.errors import InputError
+    from planopt.scenario import AssignWorldSpec
+
+    try:
+        saved = json.loads((out / "config.json").read_text())
+        return Config.from_dict(saved["config"]), AssignWorldSpec.model_validate(saved["world"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:  # pydantic's error is a ValueError
+        raise InputError(f"{out}/config.json cannot be read ({type(exc).__name__}); the run"
+                         " cannot be resumed: pass --force to start afresh",
+                         field="--resume") from None
 
 
 def main(algorithm: str, argv: list[str]) -> int:
@@ -263,21 +309,20 @@ def main(algorithm: str, argv: list[str]) -> int:
         world = scenario.world
     else:
         world = AssignWorldSpec()
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out} is a file; the run folder must be a folder", field="--out")
     if args.resume:
-        if not (out / "resume.pt").exists():
+        if not (out / "resume.pt").is_file():
             raise InputError(f"no run to resume in {out} (resume.pt missing)", field="--resume")
-        saved = json.loads((out / "config.json").read_text())
+        saved = _saved_run(out)
         given = {k for k in ("config", "scenario", "episodes") if getattr(args, k)}
         if given or args.set:
             raise InputError("--resume continues the saved run with its own config; drop"
                              " --config/--set/--scenario/--episodes", field="--resume")
-        from learned.attsched import Config
-
-        config = Config.from_dict(saved["config"])
+        config, world = saved
         if args.seed is not None and args.seed != config.seed:
             raise InputError(f"the run in {out} has seed {config.seed}", field="--seed")
-        world = AssignWorldSpec.model_validate(saved["world"])
-        command = saved.get("command", command)
+        command = json.loads((out / "config.json").read_text()).get("command", command)
     elif (out / "resume.pt").exists() and not args.force:
         raise InputError(f"{out} holds a run; pass --resume to continue it or --force to"
                          " start afresh", field="--out")

@@ -127,3 +127,43 @@ def test_solver_classes_load_without_torch():
             " assert 'torch' not in sys.modules, 'torch was imported'")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["--set", "lr=["], "--set: 'lr=[': the value is not valid YAML"),
+    (["--set", "lr=.nan"], "lr must be a finite number"),
+    (["--set", "actor_units=[-1]"], "actor_units must be 1 to 8 layer widths"),
+    (["--set", "actor_units=abc"], "actor_units: Input should be a valid list"),
+    (["--set", "buffer_size=100000000000"], "buffer_size must be at most"),
+    (["--set", "episodes=1.5"], "episodes: Input should be a valid integer"),
+    (["--seed", "-1"], "seed must be >= 0"),
+])
+def test_bad_training_input_is_one_line_and_makes_no_run_folder(args, words, tmp_path, capsys):
+    from planopt.cli import main
+
+    out = tmp_path / "run"
+    assert main(["train", "att-sched", *args, "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1 and err.startswith("error: ")
+    assert not out.exists()
+
+
+def test_damaged_runs_and_odd_paths_are_input_errors(tmp_path, capsys):
+    from planopt.cli import main
+
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text("{")
+    (run / "resume.pt").write_bytes(b"\x80\x02 truncated")
+    cases = [(["--config", str(tmp_path)], "is a folder"),
+             (["--config", "/bin/sh"], "cannot read the file"),
+             (["--out", str(a_file)], "is a file"),
+             (["--out", str(run), "--resume"], "config.json cannot be read")]
+    for args, words in cases:
+        assert main(["train", "att-sched", *args, "--quiet"]) == 2, args
+        assert words in capsys.readouterr().err
+    (run / "config.json").write_text('{"config": {}, "world": {}}')
+    assert main(["train", "att-sched", "--out", str(run), "--resume", "--quiet"]) == 2
+    assert "resume.pt cannot be read" in capsys.readouterr().err
