@@ -93,12 +93,13 @@ def _model_of(scenario: ScenarioLike) -> str | None:
 
 def solve(scenario: ScenarioLike = None, *, solver: str | None = None, seed: int | None = None,
           steps: int | None = None, options: Mapping[str, Any] | None = None,
-          progress: bool | Tracker = False) -> Result:
+          progress: bool | Tracker = False, frames: bool = False) -> Result:
     """Run ``scenario`` (see ``load``) and return what the team achieved.
 
     ``solver``, ``seed``, ``steps`` (the episode length; 1 solves only the first window)
     and ``options`` (the solver's options, replacing the file's) override the scenario.
     ``progress``: True shows a progress bar on stderr; a Tracker is advanced instead.
+    ``frames``: keep every step's map in ``result.trace`` for ``animate``.
     Bad input raises InputError; nothing is run before every check has passed.
     """
     if solver is seed is steps is options is None:
@@ -109,12 +110,22 @@ def solve(scenario: ScenarioLike = None, *, solver: str | None = None, seed: int
     module = model_module(loaded.kind)
     built = module.make_scenario_solver(loaded)
     if isinstance(progress, Tracker):
-        return module.run_scenario(loaded, built, tracker=progress)
+        return module.run_scenario(loaded, built, tracker=progress, frames=frames)
     label = f"{loaded.solver.name} on {loaded.name}"
     with track(module.progress_total(loaded), label, quiet=not progress) as tracker:
-        return module.run_scenario(loaded, built, tracker=tracker or NULL_TRACKER)
+        return module.run_scenario(loaded, built, tracker=tracker or NULL_TRACKER,
+                                   frames=frames)
 
 
 def plot(result: Result, path: str | Path) -> None:
     """Draw a run into a PNG (written atomically)."""
     model_module(result.model).plot_result(result, path)
+
+
+def animate(result: Result, path: str | Path, fps: int = 10) -> None:
+    """Render a run as a GIF (or an MP4 where ffmpeg is installed), one frame per step; a
+    uav_search run must have been solved with ``frames=True``."""
+    if result.model == "uav_search" and "frame_p" not in result.trace:
+        raise InputError("this run kept no frames: solve it with frames=True",
+                         field="animate")
+    model_module(result.model).animate_result(result, path, fps)

@@ -51,14 +51,24 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from planopt.results import check_output, publish, staged_path, write_result
 
     # every output target is checked before the run, so a long run never ends in a traceback
+    animate_suffix = Path(args.animate).suffix.lower() if args.animate else ".gif"
+    if animate_suffix not in (".gif", ".mp4"):
+        raise InputError(f"{args.animate}: the file name must end in .gif or .mp4",
+                         field="--animate")
     targets = {flag: check_output(path, args.force, flag, suffix)
                for path, flag, suffix in ((args.out, "--out", ".json"),
-                                          (args.plot, "--plot", ".png")) if path is not None}
-    if len(targets) == 2 and targets["--out"].resolve() == targets["--plot"].resolve():
-        raise InputError("--out and --plot name the same file", field="--plot")
+                                          (args.plot, "--plot", ".png"),
+                                          (args.animate, "--animate", animate_suffix))
+               if path is not None}
+    if len({t.resolve() for t in targets.values()}) < len(targets):
+        raise InputError("two outputs name the same file", field="--plot")
+    if args.animate:
+        from planopt.animation import writer_for
+
+        writer_for(args.animate, args.fps)  # e.g. an .mp4 without ffmpeg: before the run
     scenario = _load(args.scenario, overrides=_overrides(args))
     try:
-        result = api.solve(scenario, progress=not args.quiet)
+        result = api.solve(scenario, progress=not args.quiet, frames=bool(args.animate))
     except InputError as exc:  # e.g. a checkpoint's contents: name the file it came from
         raise (exc if exc.source else exc.with_source(args.scenario or "scenario")) from None
     console = Console()
@@ -74,8 +84,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
         staged = staged_path(target)
         if flag == "--out":
             write_result(result, staged)
-        else:
+        elif flag == "--plot":
             api.plot(result, staged)
+        else:
+            api.animate(result, staged, fps=args.fps)
         publish(staged, target, args.force, flag)
         if not args.quiet:
             console.print(f"wrote {target}")
@@ -192,7 +204,13 @@ def build_parser() -> argparse.ArgumentParser:
                             " objective.mode=paper (repeatable; VALUE is YAML)")
     solve.add_argument("--out", help="write the result JSON here (atomically)")
     solve.add_argument("--plot", help="draw the run into this PNG")
-    solve.add_argument("--force", action="store_true", help="overwrite existing --out/--plot")
+    solve.add_argument("--animate", metavar="FILE.gif",
+                       help="render the run, one frame per step, into a GIF (or an .mp4"
+                            " where ffmpeg is installed); the job shop shows episode 0")
+    solve.add_argument("--fps", type=int, default=10, choices=range(1, 61), metavar="N",
+                       help="frames per second of --animate (1..60, default 10)")
+    solve.add_argument("--force", action="store_true",
+                       help="overwrite existing --out/--plot/--animate")
     solve.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     solve.set_defaults(func=cmd_solve)
 

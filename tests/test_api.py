@@ -131,3 +131,21 @@ def test_no_module_imports_a_higher_layer():
             wrong += [f"{module} -> {n}" for n in names
                       if (_layer(n) or 0) > own and n.startswith("planopt")]
     assert not wrong
+
+
+def test_animations_of_both_models_have_one_frame_per_step(tmp_path, capsys):
+    from PIL import Image
+
+    search, shop = tmp_path / "search.gif", tmp_path / "shop.gif"
+    assert main(["solve", SMALL, "--steps", "4", "--quiet", "--animate", str(search),
+                 "--fps", "5"]) == 0
+    assert main(["solve", str(SCENARIO_DIR / "jobshop.yaml"), "--steps", "6", "--quiet",
+                 "--animate", str(shop)]) == 0
+    for path, frames in ((search, 5), (shop, 7)):
+        with Image.open(path) as image:
+            assert image.format == "GIF" and image.n_frames == frames
+    assert main(["solve", SMALL, "--quiet", "--animate", str(tmp_path / "x.avi")]) == 2
+    assert "--animate" in capsys.readouterr().err
+    result = planopt.solve(SMALL, steps=2)  # no frames kept: animate says how to get them
+    with pytest.raises(InputError, match="frames=True"):
+        planopt.animate(result, tmp_path / "y.gif")

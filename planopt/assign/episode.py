@@ -40,8 +40,9 @@ def decision_steps(steps: int, reassign_every: int) -> list[int]:
 
 
 def run_scenario(scenario: RobotAssignmentScenario, solver: Solver | None = None,
-                 tracker: Tracker = NULL_TRACKER) -> Result:
-    """Simulate ``scenario.episodes`` episodes of ``world.steps`` steps with the solver."""
+                 tracker: Tracker = NULL_TRACKER, frames: bool = False) -> Result:
+    """Simulate ``scenario.episodes`` episodes of ``world.steps`` steps with the solver
+    (``frames``: nothing more to keep, the trace already holds every step's positions)."""
     started = time.perf_counter()
     solver = solver or make_scenario_solver(scenario)
     world = scenario.world
@@ -136,3 +137,9 @@ def plot_result(result: Result, path) -> None:
     from planopt.assign.plot import plot_episode
 
     plot_episode(result, path)
+
+
+def animate_result(result: Result, path, fps: int = 10) -> None:
+    from planopt.assign.animate import animate_episode
+
+    animate_episode(result, path, fps)

@@ -111,9 +111,10 @@ def episode_metrics(world: World, decisions: list[DecisionRecord], steps: int) -
 
 
 def run_scenario(scenario: UavSearchScenario, solver: Solver | None = None,
-                tracker: Tracker = NULL_TRACKER) -> Result:
+                tracker: Tracker = NULL_TRACKER, frames: bool = False) -> Result:
     """Simulate ``scenario.steps`` steps; at each, the solver plans H steps and the first
-    move is flown. Raises RuntimeError if a solver returns an infeasible plan."""
+    move is flown. Raises RuntimeError if a solver returns an infeasible plan. ``frames``
+    keeps each step's map p (float16) and targets in the trace, for ``animate_result``."""
     started = time.perf_counter()
     params = SearchParams.from_scenario(scenario)
     solver = solver or make_scenario_solver(scenario)
@@ -123,12 +124,22 @@ def run_scenario(scenario: UavSearchScenario, solver: Solver | None = None,
     trajectory = [world.uav_xy.copy()]
     decisions: list[DecisionRecord] = []
     initial_targets = world.target_xy.copy()
+    film: dict[str, list] = {"frame_p": [], "frame_targets": [], "frame_alive": []}
+
+    def shoot() -> None:
+        if frames:
+            film["frame_p"].append(world.infomap.p.astype(np.float16))
+            film["frame_targets"].append(world.target_xy.copy())
+            film["frame_alive"].append(world.target_alive.copy())
+
+    shoot()
     for _ in range(scenario.steps):
         window = window_at(world, scenario, belief)
         decision = _decide(solver, window, world, info.category, scenario)
         decisions.append(DecisionRecord.of(decision, world.t))
         advance(world, decision, belief)
         trajectory.append(world.uav_xy.copy())
+        shoot()
         tracker.advance(1, f"captured {len(world.events.captures)}"
                            f" false alarms {len(world.events.false_alarms)}")
     trace: dict[str, Any] = {
@@ -138,6 +149,8 @@ def run_scenario(scenario: UavSearchScenario, solver: Solver | None = None,
         "target_alive": world.target_alive.copy(), "captures": list(world.events.captures),
         "false_alarms": list(world.events.false_alarms), "steps": scenario.steps,
     }
+    if frames:
+        trace.update({key: np.array(values) for key, values in film.items()})
     return Result(model=MODEL, scenario=scenario_dict(scenario),
                   solver=SolverRecord(solver.name, info.category,
                                       dict(scenario.solver.options)),
@@ -155,3 +168,9 @@ def plot_result(result: Result, path) -> None:
     from planopt.search.plot import plot_episode
 
     plot_episode(result, path)
+
+
+def animate_result(result: Result, path, fps: int = 10) -> None:
+    from planopt.search.animate import animate_episode
+
+    animate_episode(result, path, fps)
