@@ -4,7 +4,7 @@ import pytest
 
 from planopt.scenario import parse_scenario
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "planopt" / "scenarios"
 
 

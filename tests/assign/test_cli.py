@@ -9,7 +9,7 @@ import pytest
 
 from planopt.cli import main
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "planopt" / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "planopt" / "scenarios"
 
 BAD = {
     "robot outside the arena": ("world:\n  robots: [[0, 0], [1.5, 0]]\n", "world.robots[1]",
