@@ -10,6 +10,7 @@ learned policy) drives the robots itself instead.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -39,85 +40,124 @@ def decision_steps(steps: int, reassign_every: int) -> list[int]:
     return list(range(0, steps, reassign_every)) if reassign_every > 0 else [0]
 
 
+@dataclass
+class _Tally:
+    """Per-episode sums while the batch runs (B episodes, T steps)."""
+
+    episodes: int
+    steps: int
+    needing: np.ndarray                      # (B, m) bool
+    first_cost: np.ndarray = field(init=False)
+    first_gap: np.ndarray = field(init=False)
+    optimal_hits: np.ndarray = field(init=False)
+    rounds: int = 0
+    rewards: np.ndarray = field(init=False)  # (T, B)
+    totals: dict[str, np.ndarray] = field(init=False)
+    served_at: np.ndarray = field(init=False)  # (B, m) steps until served; T if never
+
+    def __post_init__(self) -> None:
+        b = self.episodes
+        self.first_cost, self.first_gap, self.optimal_hits = (np.zeros(b) for _ in range(3))
+        self.rewards = np.zeros((self.steps, b))
+        self.totals = {k: np.zeros(b) for k in ("distance", "machine_contacts", "collisions")}
+        self.served_at = np.full(self.needing.shape, float(self.steps))
+
+    def record_decision(self, e: int, t: int, objective: float, best: float) -> None:
+        gap = (objective - best) / max(abs(best), 1e-9)
+        self.optimal_hits[e] += gap <= OPTIMAL_TOLERANCE
+        if t == 0:
+            self.first_cost[e], self.first_gap[e] = objective, gap
+
+    def record_step(self, env: JobShopEnv, t: int, reward: np.ndarray, info: dict) -> None:
+        self.rewards[t] = reward
+        for key in self.totals:
+            self.totals[key] += info[key]
+        dist = np.linalg.norm(env.robot_pos[:, :, None, :] - env.machine_pos[:, None, :, :],
+                              axis=-1).min(axis=1)                             # (B, m)
+        newly = self.needing & (dist < SERVICE_RADIUS) & (self.served_at == self.steps)
+        self.served_at[newly] = t + 1
+
+    def per_episode(self, priority: np.ndarray) -> dict[str, np.ndarray]:
+        return {
+            "episode_return": self.rewards.sum(axis=0),
+            "assignment_cost": self.first_cost,
+            "assignment_gap": self.first_gap,
+            "optimal_assignment_rate": self.optimal_hits / self.rounds,
+            "service_time": np.sum(np.where(self.needing, priority * self.served_at, 0.0),
+                                   axis=1),
+            "distance_travelled": self.totals["distance"],
+            "penalties": self.totals["machine_contacts"],
+            "collisions": self.totals["collisions"],
+        }
+
+
+def _assign_round(solver: Solver, env: JobShopEnv, t: int, time_limit: float, tally: _Tally,
+                  decisions: list[DecisionRecord], tracker: Tracker) -> np.ndarray:
+    """Every episode's assignment at step t (B, n), each decision judged against the
+    Hungarian optimum of the same problem."""
+    tally.rounds += 1
+    assignment = np.full((env.batch, env.n_robots), -1)
+    for e in range(env.batch):
+        problem = problem_from_env(env, e, time_limit)
+        decision = solver.plan(problem)
+        tally.record_decision(e, t, decision.objective,
+                              problem.cost(hungarian_assignment(problem)))
+        decisions.append(DecisionRecord.of(decision, t, episode=e))
+        assignment[e] = decision.plan
+        tracker.advance(1)
+    return assignment
+
+
+def _actions(solver: Solver, env: JobShopEnv, obs, goals, assignment, avoid: bool):
+    """The learned actors' actions where the solver has them, else the controller's."""
+    acts = getattr(solver, "act", None)
+    if acts is not None:
+        return acts(obs, assignment)
+    if avoid:
+        return go_to_goal(env.robot_pos, env.robot_vel, goals, env.machine_pos, assignment,
+                          avoid_robots=True)
+    return go_to_goal(env.robot_pos, env.robot_vel, goals)
+
+
 def run_scenario(scenario: RobotAssignmentScenario, solver: Solver | None = None,
                  tracker: Tracker = NULL_TRACKER, frames: bool = False) -> Result:
     """Simulate ``scenario.episodes`` episodes of ``world.steps`` steps with the solver
     (``frames``: nothing more to keep, the trace already holds every step's positions)."""
     started = time.perf_counter()
     solver = solver or make_scenario_solver(scenario)
-    world = scenario.world
-    episodes, steps = scenario.episodes, world.steps
-    env = JobShopEnv(world, batch=episodes, seed=scenario.seed)
+    steps = scenario.world.steps
+    env = JobShopEnv(scenario.world, batch=scenario.episodes, seed=scenario.seed)
     obs = env.reset()
-    n, needing = env.n_robots, env.needs.copy()
+    tally = _Tally(scenario.episodes, steps, env.needs.copy())
     machine_pos, priority = env.machine_pos.copy(), env.priority.copy()
     when = set(decision_steps(steps, scenario.solver.reassign_every))
-    assignment = np.full((episodes, n), -1)
+    assignment = np.full((scenario.episodes, env.n_robots), -1)
     goals = env.robot_pos.copy()
     decisions: list[DecisionRecord] = []
-    first_cost = np.zeros(episodes)
-    first_gap = np.zeros(episodes)
-    optimal_hits = np.zeros(episodes)
-    rounds = 0
     trajectory = [env.robot_pos.copy()]
-    rewards = np.zeros((steps, episodes))
-    totals = {key: np.zeros(episodes) for key in ("distance", "machine_contacts", "collisions")}
-    served_at = np.full(needing.shape, float(steps))  # steps until served; T if never
-    acts = getattr(solver, "act", None)
-    avoid = scenario.solver.controller == "avoid"
     for t in range(steps):
         if t in when:
-            rounds += 1
-            for e in range(episodes):
-                problem = problem_from_env(env, e, scenario.solver.time_limit)
-                decision = solver.plan(problem)
-                best = problem.cost(hungarian_assignment(problem))
-                gap = (decision.objective - best) / max(abs(best), 1e-9)
-                optimal_hits[e] += gap <= OPTIMAL_TOLERANCE
-                if t == 0:
-                    first_cost[e], first_gap[e] = decision.objective, gap
-                decisions.append(DecisionRecord.of(decision, t, episode=e))
-                assignment[e] = decision.plan
-                tracker.advance(1)
+            assignment = _assign_round(solver, env, t, scenario.solver.time_limit, tally,
+                                       decisions, tracker)
             goals = goals_from_assignment(env.robot_pos, env.machine_pos, assignment)
-        if acts is not None:
-            actions = acts(obs, assignment)
-        else:
-            if avoid:
-                actions = go_to_goal(env.robot_pos, env.robot_vel, goals, env.machine_pos,
-                                     assignment, avoid_robots=True)
-            else:
-                actions = go_to_goal(env.robot_pos, env.robot_vel, goals)
+        actions = _actions(solver, env, obs, goals, assignment,
+                           scenario.solver.controller == "avoid")
         obs, reward, _, info = env.step(actions)
-        rewards[t] = reward
-        for key in totals:
-            totals[key] += info[key]
-        dist = np.linalg.norm(env.robot_pos[:, :, None, :] - env.machine_pos[:, None, :, :],
-                              axis=-1).min(axis=1)                             # (B, m)
-        newly = needing & (dist < SERVICE_RADIUS) & (served_at == steps)
-        served_at[newly] = t + 1
+        tally.record_step(env, t, reward, info)
         trajectory.append(env.robot_pos.copy())
-        tracker.advance(1, f"mean return so far {rewards[:t + 1].sum(axis=0).mean():.2f}")
-    per_episode = {
-        "episode_return": rewards.sum(axis=0),
-        "assignment_cost": first_cost,
-        "assignment_gap": first_gap,
-        "optimal_assignment_rate": optimal_hits / rounds,
-        "service_time": np.sum(np.where(needing, priority * served_at, 0.0), axis=1),
-        "distance_travelled": totals["distance"],
-        "penalties": totals["machine_contacts"],
-        "collisions": totals["collisions"],
-    }
+        tracker.advance(1, f"mean return so far"
+                           f" {tally.rewards[:t + 1].sum(axis=0).mean():.2f}")
     statuses = {s: sum(d.status == s for d in decisions)
                 for s in sorted({d.status for d in decisions})}
-    trace = {"trajectory": np.array(trajectory), "machine_pos": machine_pos, "needs": needing,
-             "priority": priority, "rewards": rewards,
+    trace = {"trajectory": np.array(trajectory), "machine_pos": machine_pos,
+             "needs": tally.needing, "priority": priority, "rewards": tally.rewards,
              "first_plan": [d.plan for d in decisions if d.step == 0]}
     return Result(model=MODEL, scenario=scenario_dict(scenario),
                   solver=SolverRecord(scenario.solver.name,
                                       solver_info(scenario.solver.name, MODEL).category,
                                       dict(scenario.solver.options)),
-                  seed=scenario.seed, metrics=AssignmentMetrics.of(per_episode, statuses),
+                  seed=scenario.seed,
+                  metrics=AssignmentMetrics.of(tally.per_episode(priority), statuses),
                   decisions=tuple(decisions),
                   timing=Timing.of(decisions, time.perf_counter() - started), trace=trace)
 

@@ -128,57 +128,41 @@ class MilpSolver:
         self.seed = int(seed)
         self.num_workers = int(num_workers)
 
-    def plan(self, problem: AssignmentProblem) -> Decision:
-        from ortools.sat.python import cp_model
-
-        started = time.perf_counter()
-        n, tasks = problem.n_robots, problem.tasks
-        allowed = allowed_pairs(problem, self.forbidden, self.capabilities)[:, tasks]
-        column = {int(j): k for k, j in enumerate(tasks)}
-        must = []
+    def _must_columns(self, problem: AssignmentProblem) -> list[int]:
+        """Task columns of ``must_serve``; InputError for a machine that needs nothing."""
+        column = {int(j): k for k, j in enumerate(problem.tasks)}
         for j in self.must_serve:
             if j not in column:
                 raise InputError(f"machine {j} is not a needing machine (needing:"
-                                 f" {tasks.tolist()})", field="solver.options.must_serve")
-            must.append(column[j])
+                                 f" {problem.tasks.tolist()})", field="solver.options.must_serve")
+        return [column[j] for j in self.must_serve]
+
+    def plan(self, problem: AssignmentProblem) -> Decision:
+        started = time.perf_counter()
+        n = problem.n_robots
+        allowed = allowed_pairs(problem, self.forbidden, self.capabilities)[:, problem.tasks]
+        must = self._must_columns(problem)
         if problem.n_tasks == 0 or n == 0:
             if must:
                 return problem.decision([-1] * n, "infeasible", started)
             return empty_decision(problem, started)
-        reduced = reduced_costs(problem)
+        unservable = [k for k in must if not allowed[:, k].any()]
+        if unservable:
+            return problem.decision([-1] * n, "infeasible", started, info={
+                "reason": f"no robot may serve machine {int(problem.tasks[unservable[0]])}"})
         # CP-SAT needs integers: scale so the largest coefficient is ~1e8. Each task adds
         # exactly one rounded term, so the rounding moves the optimum by < m_Y * 0.5 / scale.
+        reduced = reduced_costs(problem)
         scale = COST_SCALE / max(float(np.abs(reduced).max()), 1e-12)
-        weights = np.rint(reduced * scale).astype(np.int64)
-        model = cp_model.CpModel()
-        pairs = [(i, k) for i in range(n) for k in range(problem.n_tasks) if allowed[i, k]]
-        x = {(i, k): model.new_bool_var(f"x_{i}_{k}") for i, k in pairs}
-        by_robot: list[list] = [[] for _ in range(n)]
-        by_task: list[list] = [[] for _ in range(problem.n_tasks)]
-        for (i, k), var in x.items():
-            by_robot[i].append(var)
-            by_task[k].append(var)
-        for vars_ in by_robot:
-            if len(vars_) > 1:
-                model.add_at_most_one(vars_)
-        for vars_ in by_task:
-            if len(vars_) > 1:
-                model.add_at_most_one(vars_)
-        for k in must:
-            if not by_task[k]:
-                return problem.decision([-1] * n, "infeasible", started,
-                                        info={"reason": f"no robot may serve machine"
-                                                        f" {int(tasks[k])}"})
-            model.add_exactly_one(by_task[k])
-        served = min(n, problem.n_tasks)
-        if self.serve_all:
-            model.add(sum(x.values()) == served)
-        model.minimize(sum(int(weights[i, k]) * var for (i, k), var in x.items()))
-        # Hint the Hungarian's matching: optimal whenever the side constraints allow it.
-        for i, j in enumerate(hungarian_assignment(problem)):
-            for k in range(problem.n_tasks):
-                if (i, k) in x:
-                    model.add_hint(x[i, k], int(j == tasks[k]))
+        model, x = assignment_model(problem, allowed, must, np.rint(reduced * scale),
+                                    self.serve_all)
+        return self._solve(problem, model, x, scale, started)
+
+    def _solve(self, problem: AssignmentProblem, model, x: dict, scale: float,
+               started: float) -> Decision:
+        from ortools.sat.python import cp_model
+
+        n = problem.n_robots
         solver = cp_model.CpSolver()
         solver.parameters.max_time_in_seconds = max(self.time_limit - (time.perf_counter()
                                                                        - started), 0.01)
@@ -205,3 +189,38 @@ class MilpSolver:
         info["model_objective"] = float(problem.unserved.sum() + solver.objective_value / scale)
         status = "optimal" if code == cp_model.OPTIMAL else "feasible"
         return problem.decision(plan, status, started, bound=bound, info=info)
+
+
+def assignment_model(problem: AssignmentProblem, allowed: np.ndarray, must: list[int],
+                     weights: np.ndarray, serve_all: bool):
+    """The CP-SAT model and its variables {(robot i, task column k): x[i,k]}.
+
+    x[i,k] in {0, 1} for each allowed pair; (1) ``robot[i]``: at most one task per robot;
+    (2) ``task[k]``: at most one robot per task, exactly one for the must-serve columns;
+    (3) ``served``: sum x = min(n, m_Y) when ``serve_all``. Objective: minimise
+    sum weights[i,k] x[i,k] (integer reduced costs). Hint: the Hungarian matching, optimal
+    whenever the side constraints allow it."""
+    from ortools.sat.python import cp_model
+
+    n, m = problem.n_robots, problem.n_tasks
+    model = cp_model.CpModel()
+    x = {(i, k): model.new_bool_var(f"x[{i},{k}]")
+         for i in range(n) for k in range(m) if allowed[i, k]}
+    for i in range(n):                                                        # (1)
+        row = [var for (r, _), var in x.items() if r == i]
+        if len(row) > 1:
+            model.add_at_most_one(row).with_name(f"robot[{i}]")
+    for k in range(m):                                                        # (2)
+        column = [var for (_, c), var in x.items() if c == k]
+        if k in must:
+            model.add_exactly_one(column).with_name(f"task[{k}]")
+        elif len(column) > 1:
+            model.add_at_most_one(column).with_name(f"task[{k}]")
+    if serve_all:                                                             # (3)
+        model.add(sum(x.values()) == min(n, m)).with_name("served")
+    model.minimize(sum(int(weights[i, k]) * var for (i, k), var in x.items()))
+    for i, j in enumerate(hungarian_assignment(problem)):
+        for k in range(m):
+            if (i, k) in x:
+                model.add_hint(x[i, k], int(j == problem.tasks[k]))
+    return model, x
