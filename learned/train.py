@@ -86,112 +86,133 @@ def _load_resume(path: Path, torch) -> dict[str, Any]:
                          " resumed: pass --force to start afresh", field="--resume") from None
 
 
+class _Run:
+    """One training run's state between iterations: the learner, the counters and clocks,
+    the log rows, and the sums since the last row (saved with a checkpoint, so a resumed
+    run writes the same rows as an uninterrupted one)."""
+
+    def __init__(self, config, world, out: Path, resume: bool, command: str):
+        import torch
+
+        from learned.attsched import Dims, Learner, UpdateStats
+        from planopt.assign.env import JobShopEnv
+
+        torch.set_num_threads(config.threads)
+        self.config, self.out = config, out
+        self.env = JobShopEnv(world, batch=config.n_envs)
+        self.eval_env = JobShopEnv(world, batch=config.eval_episodes)
+        dims = Dims.of_env(self.env)
+        self.learner = Learner(config, dims)
+        state: dict[str, Any] = {"iteration": 0, "rows": [], "updates": 0, "wall_s": 0.0,
+                                 "train_s": 0.0, "cpu_s": 0.0, "stats": {},
+                                 "train_returns": []}
+        if resume:
+            state = _load_resume(out / "resume.pt", torch)
+            self.learner.load_training_state(state["learner"])
+        self.iteration, self.rows = state["iteration"], state["rows"]
+        self.updates, self.train_s = state["updates"], state["train_s"]
+        self.wall_before, self.cpu_before = state["wall_s"], state["cpu_s"]
+        self.stats = UpdateStats(**state["stats"])
+        self.train_returns: list[float] = list(state["train_returns"])
+        self.meta = {"format": FORMAT, "algorithm": config.algorithm,
+                     "config": config.to_dict(), "dims": dims.__dict__,
+                     "world": world.model_dump(mode="json"), "command": command}
+        self.started, self.cpu_started = time.perf_counter(), time.process_time()
+
+    def wall(self) -> float:
+        return self.wall_before + time.perf_counter() - self.started
+
+    def cpu(self) -> float:
+        # CPU seconds of this process: on a shared machine, what the run would take alone
+        return self.cpu_before + time.process_time() - self.cpu_started
+
+    def log_row(self) -> dict[str, Any]:
+        import numpy as np
+
+        from learned.attsched import greedy_rate_at
+
+        config, episodes = self.config, self.iteration * self.config.n_envs
+        row = {"episodes": episodes, "env_steps": episodes * self.env.steps,
+               "updates": self.updates, "greedy_rate": greedy_rate_at(config, episodes),
+               "train_return": float(np.mean(self.train_returns)) if self.train_returns
+               else None, **(self.stats.means() if self.stats.updates else {})}
+        row.update(evaluation_row(self.learner, self.eval_env, config))
+        row["wall_s"], row["train_s"], row["cpu_s"] = self.wall(), self.train_s, self.cpu()
+        return row
+
+    def save(self, final: bool) -> None:
+        rows = self.rows
+        save_torch(self.out / "policy.pt", {
+            **self.meta, "policy": self.learner.policy_state(),
+            "trained": {"episodes": self.iteration * self.config.n_envs,
+                        "eval_return": rows[-1]["eval_return"] if rows else None,
+                        "wall_s": self.wall(), "final": final}})
+        save_torch(self.out / "resume.pt", {
+            **self.meta, "learner": self.learner.training_state(),
+            "iteration": self.iteration, "rows": rows, "updates": self.updates,
+            "wall_s": self.wall(), "train_s": self.train_s, "cpu_s": self.cpu(),
+            "stats": dict(self.stats.__dict__), "train_returns": list(self.train_returns)})
+
+    def iterate(self) -> float:
+        """One iteration (n_envs episodes with their updates); returns its mean return."""
+        from learned.attsched import collect_iteration
+
+        tick, before = time.perf_counter(), self.stats.updates
+        returns = collect_iteration(self.learner, self.env, self.iteration,
+                                    self.iteration * self.config.n_envs, self.stats)
+        self.train_s += time.perf_counter() - tick
+        self.updates += self.stats.updates - before
+        self.train_returns.append(float(returns.mean()))
+        self.iteration += 1
+        return float(returns.mean())
+
+    def close_period(self, iterations: int) -> None:
+        """A log row at every evaluation period, a checkpoint at every checkpoint period
+        (and both at the end)."""
+        from learned.attsched import UpdateStats
+
+        config, done = self.config, self.iteration == iterations
+        if self.iteration % max(1, config.eval_every // config.n_envs) == 0 or done:
+            self.rows.append(self.log_row())
+            self.stats, self.train_returns = UpdateStats(), []
+            _write_csv(self.out / "log.csv", self.rows)
+        if self.iteration % max(1, config.checkpoint_every // config.n_envs) == 0 or done:
+            self.save(final=done)
+
+    def note(self, mean_return: float) -> str:
+        last = self.rows[-1]
+        losses = {k: last.get(k) for k in ("critic_loss", "actor_loss", "scheduler_loss")}
+        loss_note = " ".join(f"{k.split('_')[0]} {v:.3g}" for k, v in losses.items()
+                             if v is not None and v == v)
+        return f"return {mean_return:.1f} eval {last['eval_return']:.1f} loss {loss_note}"
+
+
 def train(config, world, out: Path, resume: bool = False, quiet: bool = False,
           command: str = "", stop_after: int | None = None) -> dict[str, Any]:
     """Train (or continue) one run into ``out``; returns the last log row.
 
     ``stop_after`` ends this call after that many iterations, as an interruption would
     (tests use it to check that ``resume`` continues exactly)."""
-    import numpy as np
-    import torch
-
-    from learned.attsched import Dims, Learner, UpdateStats, collect_iteration, greedy_rate_at
-    from planopt.assign.env import JobShopEnv
     from planopt.progress import track
-
-    torch.set_num_threads(config.threads)
-    env = JobShopEnv(world, batch=config.n_envs)
-    eval_env = JobShopEnv(world, batch=config.eval_episodes)
-    dims = Dims.of_env(env)
-    learner = Learner(config, dims)
-    iterations = -(-config.episodes // config.n_envs)
-    eval_period = max(1, config.eval_every // config.n_envs)
-    checkpoint_period = max(1, config.checkpoint_every // config.n_envs)
-    rows: list[dict[str, Any]] = []
-    iteration, updates, wall_before, train_before, cpu_before = 0, 0, 0.0, 0.0, 0.0
-    if resume:
-        state = _load_resume(out / "resume.pt", torch)
-        learner.load_training_state(state["learner"])
-        iteration, rows = state["iteration"], state["rows"]
-        updates, wall_before, train_before = state["updates"], state["wall_s"], state["train_s"]
-        cpu_before = state["cpu_s"]
-        stats_state, returns_state = state["stats"], state["train_returns"]
-    else:
-        stats_state, returns_state = {}, []
-    meta = {"format": FORMAT, "algorithm": config.algorithm, "config": config.to_dict(),
-            "dims": dims.__dict__, "world": world.model_dump(mode="json"), "command": command}
-    out.mkdir(parents=True, exist_ok=True)
     from planopt.results import atomic_write_bytes
 
-    atomic_write_bytes(out / "config.json", (json.dumps(meta, indent=2) + "\n").encode())
-    started, cpu_started = time.perf_counter(), time.process_time()
-    train_s = train_before
-    # Sums since the last log row; saved with a checkpoint between rows so a resumed run
-    # writes the same rows as an uninterrupted one.
-    stats = UpdateStats(**stats_state)
-    train_returns: list[float] = list(returns_state)
-
-    def wall() -> float:
-        return wall_before + time.perf_counter() - started
-
-    def cpu() -> float:
-        # CPU seconds of this process: on a shared machine, what the run would take alone
-        return cpu_before + time.process_time() - cpu_started
-
-    def log_row() -> dict[str, Any]:
-        row = {"episodes": iteration * config.n_envs,
-               "env_steps": iteration * config.n_envs * env.steps, "updates": updates,
-               "greedy_rate": greedy_rate_at(config, iteration * config.n_envs),
-               "train_return": float(np.mean(train_returns)) if train_returns else None,
-               **(stats.means() if stats.updates else {})}
-        row.update(evaluation_row(learner, eval_env, config))
-        row["wall_s"], row["train_s"], row["cpu_s"] = wall(), train_s, cpu()
-        return row
-
-    def save(final: bool) -> None:
-        save_torch(out / "policy.pt", {**meta, "policy": learner.policy_state(),
-                                       "trained": {"episodes": iteration * config.n_envs,
-                                                   "eval_return": rows[-1]["eval_return"]
-                                                   if rows else None,
-                                                   "wall_s": wall(), "final": final}})
-        save_torch(out / "resume.pt", {**meta, "learner": learner.training_state(),
-                                       "iteration": iteration, "rows": rows,
-                                       "updates": updates, "wall_s": wall(),
-                                       "train_s": train_s, "cpu_s": cpu(),
-                                       "stats": dict(stats.__dict__),
-                                       "train_returns": list(train_returns)})
-
-    if not rows:
-        rows.append(log_row())
-        _write_csv(out / "log.csv", rows)
+    run = _Run(config, world, out, resume, command)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(out / "config.json", (json.dumps(run.meta, indent=2) + "\n").encode())
+    if not run.rows:
+        run.rows.append(run.log_row())
+        _write_csv(out / "log.csv", run.rows)
+    iterations = -(-config.episodes // config.n_envs)
     ran = 0
     with track(iterations * config.n_envs, f"train {config.algorithm} seed {config.seed}",
                quiet) as tracker:
-        tracker.advance(iteration * config.n_envs)
-        while iteration < iterations:
-            if stop_after is not None and ran >= stop_after:
-                break
-            tick, before = time.perf_counter(), stats.updates
-            returns = collect_iteration(learner, env, iteration, iteration * config.n_envs,
-                                        stats)
-            train_s += time.perf_counter() - tick
-            updates += stats.updates - before
-            train_returns.append(float(returns.mean()))
-            iteration += 1
+        tracker.advance(run.iteration * config.n_envs)
+        while run.iteration < iterations and (stop_after is None or ran < stop_after):
+            mean_return = run.iterate()
             ran += 1
-            if iteration % eval_period == 0 or iteration == iterations:
-                rows.append(log_row())
-                stats, train_returns = UpdateStats(), []
-                _write_csv(out / "log.csv", rows)
-            if iteration % checkpoint_period == 0 or iteration == iterations:
-                save(final=iteration == iterations)
-            last = rows[-1]
-            losses = {k: last.get(k) for k in ("critic_loss", "actor_loss", "scheduler_loss")}
-            loss_note = " ".join(f"{k.split('_')[0]} {v:.3g}" for k, v in losses.items()
-                                 if v is not None and v == v)
-            tracker.advance(config.n_envs, f"return {np.mean(returns):.1f} eval"
-                                           f" {last['eval_return']:.1f} loss {loss_note}")
-    return rows[-1]
+            run.close_period(iterations)
+            tracker.advance(config.n_envs, run.note(mean_return))
+    return run.rows[-1]
 
 
 # -------------------------------------------------------------------------- CLI
