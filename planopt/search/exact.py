@@ -101,6 +101,25 @@ class MilpSolver:
         started = time.perf_counter()
         deadline = started + self.time_limit
         model = build_model(window)
+        incumbent = self._incumbent(window, model, started)
+        best = window.evaluate(incumbent).total
+        info: dict = {"paths": model.n_paths}
+        if deadline - time.perf_counter() < _MIN_BUDGET:  # the set-up used all the time
+            info.update(_model_info(model, model.value(incumbent), 0.0, None))
+            return window.decision(incumbent, "time_limit", started=started,
+                                   bound=max(model.trivial_bound(), best), info=info)
+        lp = lp_bound(model, 0.8 * (deadline - time.perf_counter())) if self._use_lp(model) \
+            else None  # the most useful step
+        if lp is not None:
+            model, incumbent, best, proof = self._lp_step(window, model, lp, incumbent, best,
+                                                          info)
+            if proof is not None:
+                return window.decision(incumbent, proof, started=started,
+                                       bound=max(lp.bound, best), info=info)
+        return self._cp_sat_step(window, model, lp, incumbent, best, deadline, started, info)
+
+    def _incumbent(self, window: Window, model: WindowModel, started: float) -> tuple:
+        """The hint solver's plan (or any feasible one), polished if time allows."""
         if self.hint:
             greedy = make_solver(self.hint, model="uav_search")
             incumbent = model.lift(window.choice_of(greedy.plan(window).plan))
@@ -108,38 +127,34 @@ class MilpSolver:
             incumbent = model.lift(_any_plan(window))
         if time.perf_counter() - started < 0.5 * self.time_limit:  # else no time to spare
             incumbent = polish(window, model, incumbent)
-        best = window.evaluate(incumbent).total
+        return incumbent
+
+    def _lp_step(self, window: Window, model: WindowModel, lp, incumbent: tuple, best: float,
+                 info: dict):
+        """The LP's rounded plan may beat the incumbent; where the LP bound meets it, that
+        is the proof (returned as the status); else paths that cannot beat it are fixed
+        out. Returns (model, incumbent, best, status or None)."""
         tol = self.optimality_tol * max(1.0, abs(best))
-        info: dict = {"paths": model.n_paths}
-        lp = None
-        if deadline - time.perf_counter() < _MIN_BUDGET:  # the set-up used all the time
-            info.update({"groups": len(model.groups), "contested_cells": len(model.cells),
-                         "model_objective": model.value(incumbent), "rounding": 0.0,
-                         "proof": None})
-            return window.decision(incumbent, "time_limit", started=started,
-                                   bound=max(model.trivial_bound(), best), info=info)
-        if self._use_lp(model):
-            lp = lp_bound(model, 0.8 * (deadline - time.perf_counter()))  # the most useful step
-        if lp is not None:
-            rounded = model.lift(round_and_repair(window, model, lp.y))
-            if window.evaluate(rounded).total > best:
-                incumbent, best = rounded, window.evaluate(rounded).total
-            info["lp_bound"] = lp.bound
-            close = lp.bound - best <= max(tol, self.relative_gap * abs(lp.bound))
-            if close:  # the LP alone proves the incumbent optimal, or within relative_gap
-                info.update({"groups": len(model.groups), "contested_cells": len(model.cells),
-                             "model_objective": model.value(incumbent),
-                             "rounding": _FLOAT_SLACK * abs(best), "proof": "lp"})
-                return window.decision(incumbent,
-                                       "optimal" if lp.bound - best <= tol else "feasible",
-                                       started=started, bound=max(lp.bound, best), info=info)
-            keep = lp.path_bound >= best - tol
-            keep[model.flat(incumbent)] = True
-            if not keep.all():
-                model = restrict(window, model, keep)
-            info["paths_after_fixing"] = model.n_paths
+        rounded = model.lift(round_and_repair(window, model, lp.y))
+        if window.evaluate(rounded).total > best:
+            incumbent, best = rounded, window.evaluate(rounded).total
+        info["lp_bound"] = lp.bound
+        if lp.bound - best <= max(tol, self.relative_gap * abs(lp.bound)):
+            info.update(_model_info(model, model.value(incumbent), _FLOAT_SLACK * abs(best),
+                                    "lp"))
+            return model, incumbent, best, "optimal" if lp.bound - best <= tol else "feasible"
+        keep = lp.path_bound >= best - tol
+        keep[model.flat(incumbent)] = True
+        if not keep.all():
+            model = restrict(window, model, keep)
+        info["paths_after_fixing"] = model.n_paths
+        return model, incumbent, best, None
+
+    def _cp_sat_step(self, window: Window, model: WindowModel, lp, incumbent: tuple,
+                     best: float, deadline: float, started: float, info: dict) -> Decision:
+        """Each independent group of UAVs its own CP-SAT model, warm-started from the
+        incumbent; the largest first, each with its share of the time left."""
         flat = model.flat(incumbent).copy()
-        # largest groups first: they need the time; a group gets its share of what is left
         groups = sorted(model.groups, key=lambda g: -int(model.offset[g + 1].sum()
                                                          - model.offset[g].sum()))
         sizes = [int((model.offset[g + 1] - model.offset[g]).sum()) for g in groups]
@@ -163,8 +178,8 @@ class MilpSolver:
         bound = max(bound, value)  # never below a plan actually found (float slack only)
         certified = proven and bound - value <= self.optimality_tol * max(1.0, abs(value))
         status = "optimal" if certified else ("time_limit" if timed_out else "feasible")
-        info.update({"groups": len(groups), "contested_cells": len(model.cells),
-                     "model_objective": model_value, "rounding": rounding, "proof": "cp-sat"})
+        info.update(_model_info(model, model_value, rounding, "cp-sat"))
+        info["groups"] = len(groups)
         return window.decision(choice, status, started=started, bound=bound, info=info)
 
     def _use_lp(self, model: WindowModel) -> bool:
@@ -303,6 +318,12 @@ def group_model_named(uav_of: np.ndarray, conflicts, cover, gain_int: np.ndarray
     for var, value in zip(y + z, np.concatenate([hint_y, hint_z]).tolist(), strict=True):
         cp.add_hint(var, value)
     return cp
+
+
+def _model_info(model: WindowModel, model_value: float, rounding: float,
+                proof: str | None) -> dict:
+    return {"groups": len(model.groups), "contested_cells": len(model.cells),
+            "model_objective": model_value, "rounding": rounding, "proof": proof}
 
 
 def _unsolved_group(model: WindowModel, uavs: np.ndarray, hint_paths: np.ndarray
