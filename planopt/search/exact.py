@@ -186,6 +186,21 @@ class MilpSolver:
         return self.lp_fixing is True or (self.lp_fixing is None
                                           and model.n_paths > _LP_FIXING_PATHS)
 
+    def _cp_solver(self, budget: float) -> cp_model.CpSolver:
+        solver = cp_model.CpSolver()
+        prm = solver.parameters
+        prm.max_time_in_seconds = budget
+        prm.num_workers = self.workers
+        if self.workers > 1:  # CP-SAT's default portfolio gives its LP worker no cover rows
+            prm.subsolvers.extend(["max_lp", "pseudo_costs"])
+        prm.cp_model_probing_level = 0  # probing costs more than it saves on these models
+        prm.random_seed = self.seed
+        prm.relative_gap_limit = self.relative_gap
+        prm.absolute_gap_limit = 0.5  # integer objective: a gap below 1 is a proof
+        prm.log_search_progress = self.log
+        prm.linearization_level = 2  # keep the cover rows (presolved into clauses) in the LP
+        return solver
+
     def _solve_group(self, model: WindowModel, uavs: np.ndarray, hint_paths: np.ndarray,
                      budget: float) -> GroupResult:
         if budget < _MIN_BUDGET:  # no time to build a CP-SAT model: the hint, unproven
@@ -200,33 +215,13 @@ class MilpSolver:
         uav_of = np.searchsorted(np.cumsum([model.offset[i + 1] - model.offset[i] for i in uavs]),
                                  np.arange(len(paths)), side="right")
         firsts = np.flatnonzero(np.r_[1, np.diff(uav_of)])
-        scale = _scale(float(np.maximum.reduceat(np.abs(gain), firsts).sum() + value.sum()))
-        gain_int, value_int = np.rint(gain * scale), np.rint(value * scale)
-        gain_res, value_res = gain - gain_int / scale, value - value_int / scale
-        worst_pos = np.zeros(len(uavs))
-        np.maximum.at(worst_pos, uav_of, np.maximum(gain_res, 0.0))
-        slack = _FLOAT_SLACK * (np.abs(gain).max(initial=0.0) * len(uavs) + value.sum())
-        rounding_pos = worst_pos.sum() + np.maximum(value_res, 0.0).sum() + slack
-        worst_neg = np.zeros(len(uavs))
-        np.maximum.at(worst_neg, uav_of, np.maximum(-gain_res, 0.0))
-        rounding_neg = worst_neg.sum() + np.maximum(-value_res, 0.0).sum() + slack
-
+        scale, gain_int, value_int, rounding_pos, rounding_neg = _scaled(gain, value, uav_of,
+                                                                         firsts, len(uavs))
         local = np.searchsorted(paths, np.arange(model.n_paths))  # flat -> local (on paths)
         hint_y = np.zeros(len(paths), dtype=np.int64)
         hint_y[local[hint_paths]] = 1
         cp = group_model(uav_of, conflicts, cover, gain_int, value_int, hint_y)
-        solver = cp_model.CpSolver()
-        prm = solver.parameters
-        prm.max_time_in_seconds = budget
-        prm.num_workers = self.workers
-        if self.workers > 1:  # CP-SAT's default portfolio gives its LP worker no cover rows
-            prm.subsolvers.extend(["max_lp", "pseudo_costs"])
-        prm.cp_model_probing_level = 0  # probing costs more than it saves on these models
-        prm.random_seed = self.seed
-        prm.relative_gap_limit = self.relative_gap
-        prm.absolute_gap_limit = 0.5  # integer objective: a gap below 1 is a proof
-        prm.log_search_progress = self.log
-        prm.linearization_level = 2  # keep the cover rows (presolved into clauses) in the LP
+        solver = self._cp_solver(budget)
         status = solver.solve(cp)
         found = status in (cp_model.OPTIMAL, cp_model.FEASIBLE)
         if found:
@@ -318,6 +313,23 @@ def group_model_named(uav_of: np.ndarray, conflicts, cover, gain_int: np.ndarray
     for var, value in zip(y + z, np.concatenate([hint_y, hint_z]).tolist(), strict=True):
         cp.add_hint(var, value)
     return cp
+
+
+def _scaled(gain: np.ndarray, value: np.ndarray, uav_of: np.ndarray, firsts: np.ndarray,
+            n_uavs: int) -> tuple[float, np.ndarray, np.ndarray, float, float]:
+    """(S, round(S gain), round(S value), E_pos, E_neg): the scale and the integer terms,
+    and how far any plan's true value may lie above / below its integer value over S (each
+    UAV's worst path residual, every cover residual, and float slack)."""
+    scale = _scale(float(np.maximum.reduceat(np.abs(gain), firsts).sum() + value.sum()))
+    gain_int, value_int = np.rint(gain * scale), np.rint(value * scale)
+    gain_res, value_res = gain - gain_int / scale, value - value_int / scale
+    slack = _FLOAT_SLACK * (np.abs(gain).max(initial=0.0) * n_uavs + value.sum())
+    worst_pos, worst_neg = np.zeros(n_uavs), np.zeros(n_uavs)
+    np.maximum.at(worst_pos, uav_of, np.maximum(gain_res, 0.0))
+    np.maximum.at(worst_neg, uav_of, np.maximum(-gain_res, 0.0))
+    rounding_pos = worst_pos.sum() + np.maximum(value_res, 0.0).sum() + slack
+    rounding_neg = worst_neg.sum() + np.maximum(-value_res, 0.0).sum() + slack
+    return scale, gain_int, value_int, rounding_pos, rounding_neg
 
 
 def _model_info(model: WindowModel, model_value: float, rounding: float,
