@@ -65,45 +65,22 @@ class EnumerateSolver:
                 field="solver.name")
         n = window.n_uavs
         own = [window.own_gain(i) for i in range(n)]
-        # dense coverage on the cells any path reaches
-        reach = np.unique(np.concatenate([c[c >= 0] for c in window.covered]))
-        col = np.full(window.n_cells, -1)
-        col[reach] = np.arange(len(reach))
-        dense = []
-        for i in range(n):
-            cov = window.covered[i]
-            d = np.zeros((len(cov), len(reach)), dtype=bool)
-            rows, slots = np.nonzero(cov >= 0)
-            d[rows, col[cov[rows, slots]]] = True
-            dense.append(d)
+        reach, dense = _dense_coverage(window)
         swarm = window.w_coordination * window.swarm_value[reach]
         clash = {(i, j): pair_conflicts(window, i, j)
                  for i, j in itertools.combinations(range(n), 2)}
-
         best_value, best_plan, feasible_plans = -np.inf, None, 0
         grid = np.indices(counts).reshape(n, -1).T if total <= _CHUNK else None
-        chunks = [grid] if grid is not None else _chunks(counts)
         deadline = started + self.time_limit
         timed_out = False
-        for plans in chunks:
+        for plans in [grid] if grid is not None else _chunks(counts):
             if time.perf_counter() > deadline:
                 timed_out = True
                 break
-            ok = np.ones(len(plans), dtype=bool)
-            for (i, j), table in clash.items():
-                ok &= ~table[plans[:, i], plans[:, j]]
-            plans = plans[ok]
-            if not len(plans):
-                continue
+            plans, value = _score(plans, clash, own, dense, swarm)
             feasible_plans += len(plans)
-            value = np.zeros(len(plans))
-            union = np.zeros((len(plans), len(reach)), dtype=bool)
-            for i in range(n):
-                value += own[i][plans[:, i]]
-                union |= dense[i][plans[:, i]]
-            value += union @ swarm
-            k = int(np.argmax(value))
-            if value[k] > best_value:
+            if len(plans) and value.max() > best_value:
+                k = int(np.argmax(value))
                 best_value, best_plan = value[k], tuple(int(v) for v in plans[k])
         info = {"joint_plans": total, "feasible_plans": feasible_plans}
         if timed_out:
@@ -116,6 +93,35 @@ class EnumerateSolver:
             raise NoJointPlan(f"step {window.step}: no conflict-free joint plan exists")
         objective = window.evaluate(best_plan).total
         return window.decision(best_plan, "optimal", started=started, bound=objective, info=info)
+
+
+def _dense_coverage(window: Window) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The cells any path reaches, and per UAV a (paths, reached cells) bool coverage."""
+    reach = np.unique(np.concatenate([c[c >= 0] for c in window.covered]))
+    col = np.full(window.n_cells, -1)
+    col[reach] = np.arange(len(reach))
+    dense = []
+    for cov in window.covered:
+        d = np.zeros((len(cov), len(reach)), dtype=bool)
+        rows, slots = np.nonzero(cov >= 0)
+        d[rows, col[cov[rows, slots]]] = True
+        dense.append(d)
+    return reach, dense
+
+
+def _score(plans: np.ndarray, clash: dict, own: list[np.ndarray], dense: list[np.ndarray],
+           swarm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The conflict-free joint plans of ``plans`` (rows of path indices) and their J."""
+    ok = np.ones(len(plans), dtype=bool)
+    for (i, j), table in clash.items():
+        ok &= ~table[plans[:, i], plans[:, j]]
+    plans = plans[ok]
+    value = np.zeros(len(plans))
+    union = np.zeros((len(plans), len(swarm)), dtype=bool)
+    for i in range(len(own)):
+        value += own[i][plans[:, i]]
+        union |= dense[i][plans[:, i]]
+    return plans, value + union @ swarm
 
 
 def _chunks(counts: list[int]):
