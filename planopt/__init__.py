@@ -9,10 +9,11 @@ first use, so ``planopt --help`` stays fast.
 """
 
 __version__ = "0.1.0"
-__all__ = ["InputError", "Result", "animate", "load", "plot", "solve", "__version__"]
+__all__ = ["InputError", "Result", "animate", "estimate", "load", "plot", "solve",
+           "__version__"]
 
 _PUBLIC = {"load": "planopt.api", "solve": "planopt.api", "plot": "planopt.api",
-           "animate": "planopt.api",
+           "animate": "planopt.api", "estimate": "planopt.api",
            "Result": "planopt.results", "InputError": "planopt.errors"}
 
 

@@ -5,11 +5,12 @@
     result.metrics.targets_captured, result.decisions[0].status
     print(result.summary())
 
-The CLI, the report engine and the benchmarks are clients of these two functions. Each
-model is a module (``MODELS``) that provides ``MODEL``, ``STEPS_FIELD``,
-``check_scenario(scenario) -> [(field, problem)]``, ``make_scenario_solver(scenario)``,
-``progress_total(scenario)``, ``run_scenario(scenario, solver, tracker) -> Result`` and
-``plot_result(result, path)``.
+The CLI, the report engine and the benchmarks are clients of these functions. Each model
+is a module (``MODELS``) that provides ``MODEL``, ``STEPS_FIELD``,
+``check_scenario(scenario, category) -> [(field, problem)]``,
+``estimate(scenario, category) -> Estimate``, ``make_scenario_solver(scenario)``,
+``progress_total(scenario)``, ``run_scenario(scenario, solver, tracker, frames) -> Result``,
+``plot_result(result, path)`` and ``animate_result(result, path, fps)``.
 """
 
 from __future__ import annotations
@@ -20,11 +21,12 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+from planopt.budget import Estimate
 from planopt.errors import InputError
 from planopt.progress import NULL_TRACKER, Tracker, track
 from planopt.results import Result
 from planopt.scenario import Scenario, load_scenario, parse_scenario, scenario_dict
-from planopt.solvers import check_options, check_solver
+from planopt.solvers import check_options, solver_info
 
 MODELS = {"uav_search": "planopt.search.episode",
           "robot_assignment": "planopt.assign.episode"}
@@ -38,14 +40,16 @@ def model_module(model: str) -> ModuleType:
 
 
 def _model_problems(scenario: Scenario) -> list[tuple[str | None, str]]:
-    """The model's and the solver's checks of a scenario the schema accepted."""
-    problems = list(model_module(scenario.kind).check_scenario(scenario))
+    """The model's and the solver's checks of a scenario the schema accepted (the model's
+    include whether the run fits in memory and time: ``planopt.budget``)."""
+    problems: list[tuple[str | None, str]] = []
+    category = "heuristic"
     try:
-        check_solver(scenario.solver.name, scenario.kind)
+        category = solver_info(scenario.solver.name, scenario.kind).category
         check_options(scenario.solver.name, scenario.solver.options, scenario.kind)
     except InputError as exc:
         problems += exc.problems
-    return problems
+    return list(model_module(scenario.kind).check_scenario(scenario, category)) + problems
 
 
 def load(scenario: ScenarioLike = None, *, overrides: Mapping[str, Any] | None = None,
@@ -115,6 +119,17 @@ def solve(scenario: ScenarioLike = None, *, solver: str | None = None, seed: int
     with track(module.progress_total(loaded), label, quiet=not progress) as tracker:
         return module.run_scenario(loaded, built, tracker=tracker or NULL_TRACKER,
                                    frames=frames)
+
+
+def estimate(scenario: ScenarioLike = None) -> Estimate:
+    """What a run of ``scenario`` will need: peak memory (bytes) and typical time (seconds)
+    from its sizes (``planopt.budget``); ``load`` refuses runs that exceed what is free."""
+    if isinstance(scenario, Mapping):
+        loaded = parse_scenario(dict(scenario))
+    else:
+        loaded = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    category = solver_info(loaded.solver.name, loaded.kind).category
+    return model_module(loaded.kind).estimate(loaded, category)
 
 
 def plot(result: Result, path: str | Path) -> None:

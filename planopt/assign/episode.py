@@ -14,11 +14,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from planopt.assign.checks import check_scenario, estimate  # noqa: F401 (the model's entry)
 from planopt.assign.controller import go_to_goal, goals_from_assignment
 from planopt.assign.env import MACHINE_RADIUS, ROBOT_RADIUS, JobShopEnv
 from planopt.assign.exact import hungarian_assignment
 from planopt.assign.metrics import AssignmentMetrics
-from planopt.assign.problem import problem_from_env
+from planopt.assign.problem import decision_steps, problem_from_env
 from planopt.progress import NULL_TRACKER, Tracker
 from planopt.results import DecisionRecord, Result, SolverRecord, Timing
 from planopt.scenario import RobotAssignmentScenario, scenario_dict
@@ -33,11 +34,6 @@ OPTIMAL_TOLERANCE = 1e-9  # relative: a decision this close to the optimum count
 def make_scenario_solver(scenario: RobotAssignmentScenario) -> Solver:
     return make_solver(scenario.solver.name, scenario.solver.options, model=MODEL,
                        time_limit=scenario.solver.time_limit, seed=scenario.seed)
-
-
-def decision_steps(steps: int, reassign_every: int) -> list[int]:
-    """The env steps at which the robots are (re)assigned."""
-    return list(range(0, steps, reassign_every)) if reassign_every > 0 else [0]
 
 
 @dataclass
@@ -160,11 +156,6 @@ def run_scenario(scenario: RobotAssignmentScenario, solver: Solver | None = None
                   metrics=AssignmentMetrics.of(tally.per_episode(priority), statuses),
                   decisions=tuple(decisions),
                   timing=Timing.of(decisions, time.perf_counter() - started), trace=trace)
-
-
-def check_scenario(scenario: RobotAssignmentScenario) -> list[tuple[str, str]]:
-    """Checks that need the model: none beyond the schema's for this model yet."""
-    return []
 
 
 def progress_total(scenario: RobotAssignmentScenario) -> int:

@@ -89,3 +89,8 @@ def problem_from_env(env, episode: int, time_limit: float = 10.0) -> AssignmentP
     return AssignmentProblem(env.robot_pos[episode], env.machine_pos[episode],
                              env.needs[episode], env.priority[episode], step=env.t,
                              time_limit=time_limit)
+
+
+def decision_steps(steps: int, reassign_every: int) -> list[int]:
+    """The env steps at which the robots are (re)assigned."""
+    return list(range(0, steps, reassign_every)) if reassign_every > 0 else [0]

@@ -16,7 +16,7 @@ from planopt.progress import NULL_TRACKER, Tracker
 from planopt.results import DecisionRecord, Result, SolverRecord, Timing
 from planopt.scenario import UavSearchScenario, scenario_dict
 from planopt.search.belief import PlanningBelief
-from planopt.search.checks import check_scenario  # noqa: F401 (the model's entry)
+from planopt.search.checks import check_scenario, estimate  # noqa: F401 (the model's entry)
 from planopt.search.conflicts import NoJointPlan, plan_conflicts
 from planopt.search.metrics import MissDiagnosis, SearchMetrics, capture_curve
 from planopt.search.params import SearchParams

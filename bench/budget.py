@@ -1,0 +1,57 @@
+"""The run-time estimates of planopt.budget against measured runs.
+
+    planopt bench budget
+
+For a few scenarios of each model (the defaults and larger ones), prints the estimated and
+the measured wall time and their ratio: the estimates are meant to be right within a few
+times (enough to refuse a ten-hour run and accept a ten-second one).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _util import print_table  # noqa: E402
+
+import planopt  # noqa: E402
+
+CASES = [
+    ("uav_search default, greedy", None, {}),
+    ("uav_search default, milp H=5", None, {"solver.name": "milp", "solver.horizon": 5,
+                                            "steps": 40}),
+    ("uav_search 200x200, 16 UAVs", None, {"world.grid": [200, 200],
+                                          "world.uavs": {"radar": 8, "optical": 8},
+                                          "steps": 60}),
+    ("uav_search H=6", None, {"solver.horizon": 6, "steps": 40}),
+    ("jobshop default", "scenarios/jobshop.yaml", {}),
+    ("jobshop large", "scenarios/jobshop_large.yaml", {}),
+    ("jobshop 200 episodes x 500 steps", "scenarios/jobshop.yaml",
+     {"episodes": 200, "world.steps": 500}),
+    ("jobshop 30 robots, 100 machines", "scenarios/jobshop.yaml",
+     {"world.robots": 30, "world.machines": {"layout": "rows", "rows": 10, "cols": 10,
+                                             "needing": 30}, "world.steps": 200}),
+]
+
+
+def main() -> None:
+    rows = []
+    for label, path, overrides in CASES:
+        scenario = planopt.load(path, overrides=overrides)
+        est = planopt.estimate(scenario)
+        started = time.perf_counter()
+        planopt.solve(scenario)
+        wall = time.perf_counter() - started
+        rows.append((label, f"{est.seconds:.2f}", f"{wall:.2f}", f"{est.seconds / wall:.2f}",
+                     f"{est.bytes / 2 ** 20:,.0f}"))
+    print(f"load average {os.getloadavg()[0]:.2f}")
+    print_table("planopt.budget: estimated against measured run time",
+                ["scenario", "estimated s", "measured s", "estimated / measured",
+                 "estimated MB"], rows)
+
+
+if __name__ == "__main__":
+    main()
