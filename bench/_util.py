@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import statistics
+import sys
 import time
 from collections.abc import Callable
 
@@ -17,6 +18,22 @@ def median_time(fn: Callable[[], object], repeats: int, warmup: int = 1) -> floa
         fn()
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
+
+
+def run(main: Callable[..., object], *args: object) -> int:
+    """Run a benchmark's ``main``: bad input is one ``error: ...`` line and exit 2, as in
+    every planopt command; Ctrl-C is exit 130."""
+    from planopt.errors import InputError
+
+    try:
+        main(*args)
+    except InputError as exc:
+        print(exc.format(), file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    return 0
 
 
 def print_table(title: str, header: list[str], rows: list[list[str]]) -> None:

@@ -14,8 +14,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _util import print_table  # noqa: E402
+from _util import print_table, run  # noqa: E402
 
+import planopt  # noqa: E402
 from planopt.scenario import DEFAULT_SCENARIO, load_scenario, parse_set_pairs  # noqa: E402
 from planopt.search.episode import run_scenario  # noqa: E402
 from planopt.stats import mean_ci  # noqa: E402
@@ -47,6 +48,8 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv or [])
     overrides = parse_set_pairs(args.set)
     solvers = args.solvers.split(",")
+    for solver in solvers:  # every run checked here, before a worker starts
+        planopt.load(args.scenario, overrides={**overrides, "solver.name": solver})
     jobs = [(args.scenario, s, seed, overrides) for s in solvers for seed in range(args.seeds)]
     with ProcessPoolExecutor(args.jobs) as pool:
         results = list(pool.map(one_run, jobs))
@@ -66,4 +69,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    sys.exit(run(main, sys.argv[1:]))

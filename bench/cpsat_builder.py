@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 
 import numpy as np
+from _util import run  # bench/ is the script's folder: on sys.path
 
 from planopt.search import api
 from planopt.search.exact import group_model, group_model_named
@@ -86,4 +88,4 @@ def _same_optimum(raw, named) -> bool:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run(main))

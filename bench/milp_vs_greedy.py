@@ -12,9 +12,11 @@ window too, for its bound), so it is the price of greedy's own choices along its
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import numpy as np
+from _util import run  # bench/ is the script's folder: on sys.path
 
 from planopt.scenario import load_scenario, parse_set_pairs
 from planopt.search.episode import run_scenario
@@ -117,4 +119,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run(main))

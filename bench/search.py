@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _util import median_time, print_table  # noqa: E402
+from _util import median_time, print_table, run  # noqa: E402
 
 from planopt.scenario import DEFAULT_SCENARIO, load_scenario, parse_scenario  # noqa: E402
 from planopt.search.api import search_solver  # noqa: E402
@@ -85,4 +85,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    sys.exit(run(main, sys.argv[1:]))

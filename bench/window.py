@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 
 import numpy as np
+from _util import run  # bench/ is the script's folder: on sys.path
 
 from planopt.search import api
 
@@ -110,4 +112,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run(main))

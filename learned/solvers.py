@@ -30,6 +30,8 @@ def load_checkpoint(path: str | Path, algorithm: str) -> dict[str, Any]:
     """Read a ``policy.pt`` written by ``planopt train``; InputError (exit 2) if it is
     missing, unreadable, of another format or of another algorithm."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"checkpoint {path} is a folder; give its policy.pt", field=FIELD)
     if not path.is_file():  # before importing torch: a typo should fail fast
         raise InputError(f"checkpoint {path} not found; train one with `planopt train"
                          f" {algorithm} --out DIR` and pass checkpoint: DIR/policy.pt",

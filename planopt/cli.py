@@ -7,7 +7,9 @@ traceback), 1 internal error, 130 interrupted.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from importlib.metadata import entry_points
 from pathlib import Path
 
@@ -245,7 +247,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Ctrl-C would be: the same clean-up (pool workers stopped,
+    finished work kept), then exit 143."""
+
+
+def _raise_terminated(signum, frame) -> None:
+    raise Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _raise_terminated)
     parser = build_parser()
     # Verbs that hand their argv on (report, train, bench) take options before any
     # positional too: argparse leaves a leading "--help" or "--jobs 2" out of REMAINDER.
@@ -259,6 +272,9 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(exc.format(), file=sys.stderr)
         return 2
+    except Terminated:
+        print("terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

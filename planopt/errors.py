@@ -31,6 +31,14 @@ class InputError(Exception):
     def with_source(self, source: str) -> InputError:
         return InputError("", source=source, problems=self.problems)
 
+    def __reduce__(self):
+        # rebuilt from its parts (a process pool pickles it), not from the formatted text
+        return _rebuild, (self.source, self.problems)
+
+
+def _rebuild(source: str | None, problems: list[tuple[str | None, str]]) -> InputError:
+    return InputError("", source=source, problems=problems)
+
 
 class OptionError(InputError):
     """A solver option that its type and range allow but the solver cannot use (e.g. a

@@ -410,10 +410,14 @@ def _clean_loc(loc: tuple) -> tuple:
     # path; users never wrote those, so drop them.
     return tuple(p for p in loc if isinstance(p, int) or not any(c in p for c in "[]()")
                  and not (p[:1].isupper() or p in {"int", "float", "str", "bool",
-                                                    "function-after", "tagged-union"}))
+                                                    "function-after", "tagged-union"}
+                          or p.startswith("constrained-")))
 
 
-def pydantic_problems(exc: ValidationError) -> list[tuple[str, str]]:
+def pydantic_problems(exc: ValidationError, reference: str = "the scenario reference"
+                      ) -> list[tuple[str, str]]:
+    """(field path, message) per problem, in the words a user reads: union-member tags
+    dropped, one message per field, ``reference`` named for an unknown key."""
     problems: dict[str, str] = {}
     for err in exc.errors():
         loc = _clean_loc(tuple(err["loc"]))
@@ -424,7 +428,7 @@ def pydantic_problems(exc: ValidationError) -> list[tuple[str, str]]:
             continue
         message = err["msg"].removeprefix("Value error, ")
         if err["type"] == "extra_forbidden":
-            message = "unknown key (check the spelling; see the scenario reference in README)"
+            message = f"unknown key (check the spelling; see {reference} in README)"
         elif "input" in err and err["type"] not in ("missing",) and not isinstance(
                 err["input"], dict | list):
             message += f" (got {err['input']!r})"

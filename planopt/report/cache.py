@@ -15,6 +15,7 @@ import hashlib
 import json
 import signal
 import threading
+import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -115,6 +116,20 @@ class RunCache:
         result, trace = self._paths(key)
         return RunRecord(key=key, result=json.loads(result.read_text()),
                          trace=decode_trace(json.loads(gzip.decompress(trace.read_bytes()))))
+
+    def load_if_whole(self, key: str) -> RunRecord | None:
+        """The stored run, or None where it is missing or damaged (truncated, not JSON, of
+        another schema): a damaged run is removed and counts as not run."""
+        if not self.has(key):
+            return None
+        try:
+            record = self.load(key)
+            if record.result.get("schema") != SCHEMA or not isinstance(record.trace, dict):
+                raise ValueError("another schema")
+            return record
+        except (OSError, EOFError, ValueError, gzip.BadGzipFile, zlib.error):
+            self.drop(key)
+            return None
 
     def store(self, key: str, result: dict[str, Any], trace_json: Any) -> None:
         """Write one run; ``trace_json`` is already encoded (``encode_trace``)."""

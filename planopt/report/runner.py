@@ -45,9 +45,15 @@ def run_suite(suite: Suite, out_dir: str | Path, *, backend: str = "local", jobs
     cache.clean()
     keys = [run_key(spec.scenario) for spec in suite.runs]
     todo: dict[str, dict[str, Any]] = {}
+    stored: dict[str, RunRecord] = {}
     for spec, key in zip(suite.runs, keys, strict=True):
-        if (fresh or not cache.has(key)) and key not in todo:
+        if key in todo or key in stored:
+            continue
+        record = None if fresh else cache.load_if_whole(key)
+        if record is None:
             todo[key] = spec.scenario
+        else:
+            stored[key] = record
     finished: dict[str, tuple[str | None, float]] = {}     # key -> (error, wall seconds)
     labels = {key: f"{s.scenario_label}/{s.solver_label}/seed {s.seed}"
               for s, key in zip(suite.runs, keys, strict=True)}
@@ -66,7 +72,7 @@ def run_suite(suite: Suite, out_dir: str | Path, *, backend: str = "local", jobs
     outcomes = []
     for spec, key in zip(suite.runs, keys, strict=True):
         if key not in finished:
-            outcomes.append(Outcome(spec, key, cache.load(key), cached=True))
+            outcomes.append(Outcome(spec, key, stored[key], cached=True))
             continue
         error, wall_s = finished[key]
         # A fresh run is read back from what was stored, so it looks as a cached one will.

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import glob
 import inspect
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -27,7 +28,7 @@ from pydantic import (
 
 from planopt.api import load
 from planopt.errors import InputError
-from planopt.scenario import SCENARIO_DIR, read_yaml, scenario_dict
+from planopt.scenario import SCENARIO_DIR, pydantic_problems, read_yaml, scenario_dict
 from planopt.solvers import MODELS, check_options, solver_class, solver_names
 
 # Constructor options that set a solver's thread count. Where a solver has one and the suite
@@ -139,23 +140,6 @@ def _seed_list(value: int | list[int]) -> list[int]:
     return list(range(value)) if isinstance(value, int) else list(value)
 
 
-def _problems(exc: ValidationError) -> list[tuple[str, str]]:
-    out: dict[str, str] = {}
-    for err in exc.errors():
-        path = ""
-        for part in err["loc"]:
-            if isinstance(part, int):
-                path += f"[{part}]"
-            elif not any(c in part for c in "[]()") and not part[:1].isupper() and part not in (
-                    "str", "int", "list", "dict", "literal", "function-after"):
-                path += ("." if path else "") + part
-        message = err["msg"].removeprefix("Value error, ")
-        if err["type"] == "extra_forbidden":
-            message = "unknown key (check the spelling; see the suite format in README)"
-        out.setdefault(path or "(top level)", message)   # a union reports once per member
-    return list(out.items())
-
-
 def _scenario_raw(entry: ScenarioEntry, base: Path, field: str) -> tuple[dict, str]:
     """The entry's scenario mapping and where it came from."""
     if isinstance(entry.scenario, dict):
@@ -221,7 +205,8 @@ def parse_suite(raw: Any, path: str | Path) -> Suite:
     try:
         spec = SuiteSpec.model_validate(raw if raw is not None else {})
     except ValidationError as exc:
-        raise InputError("", source=source, problems=_problems(exc)) from None
+        problems = pydantic_problems(exc, "the suite format")
+        raise InputError("", source=source, problems=problems) from None
     try:
         return _expand(spec, base, source)
     except InputError as exc:
@@ -291,10 +276,32 @@ def _expand(spec: SuiteSpec, base: Path, source: str) -> Suite:
                  training=training, baselines=tuple(baselines))
 
 
+MAX_LOG_FILES = 10_000   # files one training entry's patterns may match
+MAX_GLOB_S = 10.0        # seconds its patterns may take to expand
+
+
+def _log_files(pattern: str, base: Path, field: str) -> list[str]:
+    """The files ``pattern`` (relative to the suite's folder) matches; an absolute pattern,
+    or one that matches too many files or walks too long, is an InputError."""
+    if Path(pattern).is_absolute():
+        raise InputError(f"{pattern!r}: a pattern relative to the suite's folder (e.g."
+                         " logs/*/log.csv)", field=field)
+    started, files = time.perf_counter(), []
+    for name in glob.iglob(str(base / pattern), recursive=True):
+        files.append(name)
+        if len(files) > MAX_LOG_FILES or time.perf_counter() - started > MAX_GLOB_S:
+            raise InputError(f"{pattern!r} matches more than {len(files) - 1:,} files or walks"
+                             f" for over {MAX_GLOB_S:.0f} s; name the log folder",
+                             field=field)
+    return files
+
+
 def _training(entry: TrainingEntry, base: Path, field: str) -> TrainingLogs:
     # Missing logs are not an error: curves are drawn "where logs exist".
     patterns = [entry.logs] if isinstance(entry.logs, str) else entry.logs
-    files = sorted({f for p in patterns for f in glob.glob(str(base / p), recursive=True)})
+    files = sorted({f for k, p in enumerate(patterns)
+                    for f in _log_files(p, base, f"{field}.logs"
+                                        + ("" if isinstance(entry.logs, str) else f"[{k}]"))})
     return TrainingLogs(label=entry.label, files=tuple(files), x=entry.x, y=entry.y)
 
 

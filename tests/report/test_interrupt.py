@@ -48,3 +48,40 @@ def test_interrupt_keeps_finished_runs_and_rerun_completes(tmp_path):
         rows = list(csv.DictReader(handle))
     assert sorted(r["seed"] for r in rows) == [str(s) for s in range(6)]
     assert set(kept) <= {p.name for p in runs.glob("*.json")}
+
+
+def _children(pid: int) -> list[int]:
+    """Live processes whose parent is ``pid`` (from /proc)."""
+    out = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as handle:
+                    fields = handle.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                out.append(int(entry))
+    return out
+
+
+def test_sigterm_stops_the_pool_workers_too(tmp_path):
+    suite, out = tmp_path / "suite.yaml", tmp_path / "out"
+    suite.write_text(yaml.safe_dump(SUITE))
+    proc = subprocess.Popen([sys.executable, "-m", "planopt", "report", str(suite), "--out",
+                             str(out), "--jobs", "2", "--quiet"], stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.monotonic() + 120
+    workers: list[int] = []
+    while len(workers) < 2:  # the pool's workers (and spawn's resource tracker) are up
+        assert proc.poll() is None, proc.stderr.read()
+        assert time.monotonic() < deadline, "no pool in 120 s"
+        workers = _children(proc.pid)
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert "Traceback" not in err
+    time.sleep(1.0)
+    assert [w for w in workers if os.path.exists(f"/proc/{w}")
+            and open(f"/proc/{w}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"] == []

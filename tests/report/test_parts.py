@@ -92,3 +92,28 @@ def test_training_curve_reads_logs_of_each_seed(tmp_path):
     np.testing.assert_array_equal(x, [100, 200, 300])          # the shortest log's points
     np.testing.assert_array_equal(runs, [[-30, -20, -10], [-28, -22, -12]])
     assert training_curve(TrainingLogs("none", (), "episodes", None)) is None
+
+
+def test_a_damaged_cached_run_counts_as_missing_and_is_run_again(tmp_path):
+    import yaml
+
+    from planopt.report.cli import main as report_main
+
+    suite = tmp_path / "suite.yaml"
+    suite.write_text(yaml.safe_dump({
+        "name": "tiny", "seeds": 3,
+        "scenarios": [{"scenario": "uav_search_small", "overrides": {"steps": 4},
+                       "solvers": ["greedy"]}]}))
+    out = tmp_path / "out"
+    assert report_main([str(suite), "--out", str(out), "--quiet", "--jobs", "1"]) == 0
+    results = sorted((out / "runs").glob("*[0-9a-f].json"))
+    traces = sorted((out / "runs").glob("*.trace.json.gz"))
+    results[0].write_text(results[0].read_text()[:40])          # truncated JSON
+    traces[1].write_bytes(traces[1].read_bytes()[:10])          # truncated gzip
+    before = (out / "results.csv").read_text()
+    assert report_main([str(suite), "--out", str(out), "--quiet", "--jobs", "1"]) == 0
+    report = (out / "report.md").read_text()
+    assert "2 run now, 1 from the cache" in report
+    strip = [line.split(",")[:6] + line.split(",")[7:] for line in before.splitlines()]
+    again = (out / "results.csv").read_text().splitlines()
+    assert strip == [line.split(",")[:6] + line.split(",")[7:] for line in again]

@@ -206,3 +206,20 @@ def test_solver_overrides_and_paired_table(tmp_path):
     md = (out / "report.md").read_text()
     assert "paired differences against paper" in md and "paired differences against sweep" in md
     assert "| confirm | 2 |" in md
+
+
+def test_training_globs_are_relative_and_bounded(tmp_path, monkeypatch):
+    import planopt.report.suite as suite_module
+    from planopt.errors import InputError
+    from planopt.report.suite import parse_suite
+
+    raw = {"name": "x", "scenarios": [{"scenario": "uav_search_small"}],
+           "solvers": {"uav_search": ["greedy"]}, "training": [{"label": "a", "logs": "/**"}]}
+    with pytest.raises(InputError, match=r"training\[0\]\.logs: '/\*\*': a pattern relative"):
+        parse_suite(raw, tmp_path / "suite.yaml")
+    for k in range(5):
+        (tmp_path / f"log{k}.csv").write_text("episodes,eval_return\n1,2\n")
+    monkeypatch.setattr(suite_module, "MAX_LOG_FILES", 3)
+    raw["training"] = [{"label": "a", "logs": "*.csv"}]
+    with pytest.raises(InputError, match="matches more than 3 files"):
+        parse_suite(raw, tmp_path / "suite.yaml")
