@@ -8,13 +8,14 @@ the evaluator's cost of the rounded plan.
 
 from __future__ import annotations
 
+import warnings
 from typing import Annotated
 
 import numpy as np
 from pydantic import Field
 from scipy.optimize import linear_sum_assignment
 
-from planopt.assign.exact import reduced_costs, timed_unless_empty
+from planopt.assign.exact import hungarian_assignment, reduced_costs, timed_unless_empty
 from planopt.assign.problem import AssignmentProblem
 from planopt.solvers import Decision
 
@@ -22,9 +23,10 @@ OPTIMAL_GAP = 1e-6  # relative; below it the LP bound certifies the rounded plan
 
 
 def _relaxation(problem: AssignmentProblem, regularization: float, solver: str,
-                solver_args: dict) -> tuple[np.ndarray, float]:
+                solver_args: dict) -> tuple[np.ndarray, float] | None:
     """Solve min sum (C - U) x + reg/2 |x|^2 over the assignment polytope with
-    sum x = min(n, m_Y); returns x (n, m_Y) and the optimal value incl. sum U."""
+    sum x = min(n, m_Y) within the problem's time limit; returns x (n, m_Y) and the optimal
+    value incl. sum U, or None where the solver stopped without a solution."""
     import cvxpy as cp
 
     reduced = reduced_costs(problem)
@@ -35,10 +37,21 @@ def _relaxation(problem: AssignmentProblem, regularization: float, solver: str,
     constraints = [cp.sum(x, axis=1) <= 1, cp.sum(x, axis=0) <= 1,
                    cp.sum(x) == min(reduced.shape)]
     prob = cp.Problem(cp.Minimize(objective), constraints)
-    prob.solve(solver=solver, **solver_args)
-    if x.value is None:
-        raise RuntimeError(f"{solver} returned no solution ({prob.status})")
+    try:
+        with warnings.catch_warnings():  # a stop on time is reported by the status below
+            warnings.simplefilter("ignore", UserWarning)
+            prob.solve(solver=solver, time_limit=problem.time_limit, **solver_args)
+    except cp.error.SolverError:
+        return None
+    if x.value is None or prob.status not in ("optimal", "optimal_inaccurate"):
+        return None
     return np.clip(x.value, 0.0, 1.0), float(prob.value + problem.unserved.sum())
+
+
+def _out_of_time(problem: AssignmentProblem, started: float) -> Decision:
+    """No relaxed solution within the time limit: the Hungarian plan, without a bound."""
+    return problem.decision(hungarian_assignment(problem), "time_limit", started,
+                            info={"fallback": "hungarian (the relaxation did not finish)"})
 
 
 def round_matching(problem: AssignmentProblem, x: np.ndarray) -> list[int]:
@@ -56,7 +69,10 @@ class LpSolver:
 
     @timed_unless_empty
     def plan(self, problem: AssignmentProblem, started: float) -> Decision:
-        x, value = _relaxation(problem, 0.0, "CLARABEL", {})
+        relaxed = _relaxation(problem, 0.0, "CLARABEL", {})
+        if relaxed is None:
+            return _out_of_time(problem, started)
+        x, value = relaxed
         plan = round_matching(problem, x)
         objective = problem.cost(plan)
         bound = min(value, objective)
@@ -86,8 +102,11 @@ class QpSolver:
 
     @timed_unless_empty
     def plan(self, problem: AssignmentProblem, started: float) -> Decision:
-        x, value = _relaxation(problem, self.regularization, "OSQP",
-                               {"eps_abs": self.eps, "eps_rel": self.eps, "max_iter": 20000})
+        relaxed = _relaxation(problem, self.regularization, "OSQP",
+                              {"eps_abs": self.eps, "eps_rel": self.eps, "max_iter": 20000})
+        if relaxed is None:
+            return _out_of_time(problem, started)
+        x, value = relaxed
         plan = round_matching(problem, x)
         # OSQP's value is approximate and the regularised optimum is no proven bound on the
         # assignment optimum, so the plan is reported as a heuristic one.

@@ -102,3 +102,19 @@ def test_no_tasks_or_no_robots():
     for name in ("hungarian", "milp", "lp", "qp", "nearest", "priority"):
         d = make_solver(name, model=MODEL).plan(problem)
         assert d.plan == [-1] and d.objective == 0.0
+
+
+@pytest.mark.parametrize("name", ["lp", "qp"])
+def test_relaxed_assigners_honour_the_time_limit(name):
+    import dataclasses
+
+    from planopt.assign.env import JobShopEnv
+    from planopt.assign.problem import problem_from_env
+    from planopt.scenario import AssignWorldSpec
+
+    env = JobShopEnv(AssignWorldSpec(), batch=1, seed=0)
+    env.reset()
+    problem = dataclasses.replace(problem_from_env(env, 0), time_limit=1e-7)
+    decision = make_solver(name, model=MODEL).plan(problem)
+    assert decision.status == "time_limit" and decision.bound is None
+    assert sorted(j for j in decision.plan if j >= 0) == sorted(problem.tasks.tolist())
