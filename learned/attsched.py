@@ -32,6 +32,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from planopt.assign.env import ObsLayout
+
 ROBOT_DIM = 2  # scheduler robot state s_i: position (2); see AttentionScheduler
 TASK_DIM = 3  # scheduler task T_j: position (2), priority (1)
 SCHED_DIM = 3  # the actor's T_i^sch: assigned task's position relative to the robot (2), priority
@@ -352,17 +354,17 @@ def split_obs(obs: torch.Tensor, n_machines: int, n_tasks: int
               ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """The scheduler's inputs, read back from the env's observations.
 
-    obs (B, n, d) in ``JobShopEnv``'s layout: own velocity (2), own position (2), machines
-    relative to the robot (2m), needs (m), priorities (m), others (2(n-1)). Returns robots
-    (B, n, 2) positions, tasks (B, M, 3) = (x, y, priority) of the needing machines in
-    machine order, and their machine indices (B, M) long. Everything a solver's ``act``
+    obs (B, n, d) in ``JobShopEnv``'s layout (``planopt.assign.env.ObsLayout``). Returns
+    robots (B, n, 2) positions, tasks (B, M, 3) = (x, y, priority) of the needing machines
+    in machine order, and their machine indices (B, M) long. Everything a solver's ``act``
     gets is the observation, so the scheduler must not need more."""
     m = n_machines
-    pos = obs[..., 2:4]
+    lay = ObsLayout(obs.shape[1], m)
+    pos = obs[..., lay.position]
     first = obs[:, 0]
-    machines = first[:, 4:4 + 2 * m].reshape(-1, m, 2) + first[:, None, 2:4]
-    needs = first[:, 4 + 2 * m:4 + 3 * m] > 0.5
-    priority = first[:, 4 + 3 * m:4 + 4 * m]
+    machines = first[:, lay.machines].reshape(-1, m, 2) + first[:, None, lay.position]
+    needs = first[:, lay.needs] > 0.5
+    priority = first[:, lay.priority]
     order = torch.argsort((~needs).to(torch.int8), dim=1, stable=True)[:, :n_tasks]
     tasks = torch.cat([torch.gather(machines, 1, order[..., None].expand(-1, -1, 2)),
                        torch.gather(priority, 1, order)[..., None]], dim=-1)

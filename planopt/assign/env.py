@@ -10,6 +10,7 @@ axis (numpy is several times faster so than on (B, n, 2) with its tiny inner axe
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -50,6 +51,45 @@ def contact_force(delta: np.ndarray, dist: np.ndarray, reach: float) -> np.ndarr
     return delta * contact_scale(dist, reach)[..., None]
 
 
+@dataclass(frozen=True)
+class ObsLayout:
+    """Where each part of robot i's observation lies (slices of the last axis), for n
+    robots and m machines: own velocity (2), own position (2), each machine relative to the
+    robot (x, y interleaved, 2m), needs (m, 0/1), priorities (m), each other robot relative
+    to it (2(n-1), in robot order without i). The env writes it; learned/ reads it back."""
+
+    n: int
+    m: int
+
+    @property
+    def velocity(self) -> slice:
+        return slice(0, 2)
+
+    @property
+    def position(self) -> slice:
+        return slice(2, 4)
+
+    @property
+    def machines(self) -> slice:
+        return slice(4, 4 + 2 * self.m)
+
+    @property
+    def needs(self) -> slice:
+        return slice(4 + 2 * self.m, 4 + 3 * self.m)
+
+    @property
+    def priority(self) -> slice:
+        return slice(4 + 3 * self.m, 4 + 4 * self.m)
+
+    @property
+    def others(self) -> slice:
+        return slice(4 + 4 * self.m, self.dim)
+
+    @property
+    def dim(self) -> int:
+        return 4 + 4 * self.m + 2 * (self.n - 1)
+
+
 class JobShopEnv:
     """B job-shop episodes of ``world.steps`` steps, stepped together.
 
@@ -75,7 +115,8 @@ class JobShopEnv:
         self.n_machines = machine_count(world)
         self.n_needing = needing_count(world)
         self.steps = world.steps
-        self.obs_dim = 4 + 4 * self.n_machines + 2 * (self.n_robots - 1)
+        self.layout = ObsLayout(self.n_robots, self.n_machines)
+        self.obs_dim = self.layout.dim
         self.machines_collide = world.machines_collide
         self.reward_mode = world.reward
         self.priority_weight = world.priority_weight
@@ -273,22 +314,22 @@ class JobShopEnv:
 
     def observe(self) -> np.ndarray:
         """(B, n, obs_dim) observations (C-contiguous), layout in the class docstring."""
-        n, m = self.n_robots, self.n_machines
+        n, lay = self.n_robots, self.layout
         geo = self._geometry()
         out = np.empty((self.obs_dim, n, self.batch))
-        out[0:2] = self._vel
-        out[2:4] = self._pos
-        np.negative(geo["rm"][0].transpose(1, 0, 2), out=out[4:4 + 2 * m:2])  # machine - robot
-        np.negative(geo["rm"][1].transpose(1, 0, 2), out=out[5:4 + 2 * m:2])
-        out[4 + 2 * m:4 + 3 * m] = self._needs[:, None, :]
-        out[4 + 3 * m:4 + 4 * m] = self._priority[:, None, :]
+        out[lay.velocity] = self._vel
+        out[lay.position] = self._pos
+        machines = out[lay.machines]                                           # machine - robot
+        np.negative(geo["rm"][0].transpose(1, 0, 2), out=machines[0::2])
+        np.negative(geo["rm"][1].transpose(1, 0, 2), out=machines[1::2])
+        out[lay.needs] = self._needs[:, None, :]
+        out[lay.priority] = self._priority[:, None, :]
         if n > 1:
             rows = np.arange(n)[:, None]
-            base = 4 + 4 * m
+            others = out[lay.others]
             # other robot j relative to robot i is p_j - p_i = -rr[i, j]
-            np.negative(geo["rr"][0][rows, self._others].transpose(1, 0, 2), out=out[base::2])
-            np.negative(geo["rr"][1][rows, self._others].transpose(1, 0, 2),
-                        out=out[base + 1::2])
+            np.negative(geo["rr"][0][rows, self._others].transpose(1, 0, 2), out=others[0::2])
+            np.negative(geo["rr"][1][rows, self._others].transpose(1, 0, 2), out=others[1::2])
         return np.ascontiguousarray(out.transpose(2, 1, 0))
 
     def task_machines(self) -> list[np.ndarray]:
