@@ -538,39 +538,57 @@ class Learner:
 
     def update(self, stats: UpdateStats) -> None:
         """One gradient step of every critic, every actor, the scheduler, and the targets."""
+        batch = self.buffer.sample(self.config.batch_size, self.gen)
+        critic_loss = self._critic_step(batch)
+        actor_loss = self._actor_step(batch)
+        if self.scheduler is not None:
+            stats.scheduler_loss += self._scheduler_steps(batch)
+        with torch.no_grad():
+            for net, target_net in ((self.actor, self.target_actor),
+                                    (self.critic, self.target_critic)):
+                for p, tp in zip(net.parameters(), target_net.parameters(), strict=True):
+                    tp.lerp_(p, self.config.tau)
+        stats.critic_loss += critic_loss
+        stats.actor_loss += actor_loss
+        stats.updates += 1
+
+    @staticmethod
+    def _critic_input(obs, action, sched) -> torch.Tensor:
+        """The centralised critic's input (x, a_1..a_N, T^sch)."""
+        parts = [obs.flatten(1), action.flatten(1)]
+        if sched is not None:
+            parts.append(sched.flatten(1))
+        return torch.cat(parts, dim=1)
+
+    def _critic_step(self, b: dict[str, torch.Tensor]) -> float:
+        """Every critic towards y = r + gamma Q'_i(x', a'_1..a'_N, T^sch'), a'_j =
+        mu'_j(o'_j, T'_j), T^sch' from the current scheduler. Episodes end by a time limit,
+        not in a terminal state, so the target always bootstraps (as MPE does)."""
         cfg, n = self.config, self.dims.n
-        b = self.buffer.sample(cfg.batch_size, self.gen)
         use_sched = self.scheduler is not None
-
-        def critic_input(obs, action, sched):  # the centralised (x, a_1..a_N, T^sch)
-            parts = [obs.flatten(1), action.flatten(1)]
-            if sched is not None:
-                parts.append(sched.flatten(1))
-            return torch.cat(parts, dim=1)
-
-        # Target y = r + gamma Q'_i(x', a'_1..a'_N, T^sch'), a'_j = mu'_j(o'_j, T'_j), T^sch'
-        # from the current scheduler. Episodes end by a time limit, not in a terminal state,
-        # so the target always bootstraps (as MPE does).
         with torch.no_grad():
             next_sched = self._sched_features(b["next_obs"]) if use_sched else None
             next_in = b["next_obs"] if next_sched is None else torch.cat(
                 [b["next_obs"], next_sched], -1)
             next_action = torch.tanh(self.target_actor(next_in.transpose(0, 1))).transpose(0, 1)
-            next_x = critic_input(b["next_obs"], next_action, next_sched)
+            next_x = self._critic_input(b["next_obs"], next_action, next_sched)
             target = b["reward"][None, :, None] + cfg.gamma * self.target_critic(
                 next_x.expand(n, -1, -1))  # (n, B, 1)
         # The critic sees the tasks that were scheduled when the actions were taken.
         sched = self._sched_features(b["obs"], b["assigned"]) if use_sched else None
-        q = self.critic(critic_input(b["obs"], b["action"], sched).expand(n, -1, -1))
+        q = self.critic(self._critic_input(b["obs"], b["action"], sched).expand(n, -1, -1))
         critic_loss = ((q - target) ** 2).mean(dim=(1, 2)).sum()  # sum of per-robot MSEs
         self.critic_opt.zero_grad(set_to_none=True)
         critic_loss.backward()
         _per_robot_clip(list(self.critic.parameters()), cfg.grad_clip)
         self.critic_opt.step()
+        return float(critic_loss.detach())
 
-        # Actor i maximises Q_i with a_i = mu_i(o_i, T_i^sch) and the others' actions from
-        # the buffer (eqs. 1-2); the mask puts robot i's fresh action only into critic i.
-        now_sched = self._sched_features(b["obs"]) if use_sched else None
+    def _actor_step(self, b: dict[str, torch.Tensor]) -> float:
+        """Actor i maximises Q_i with a_i = mu_i(o_i, T_i^sch) and the others' actions from
+        the buffer (eqs. 1-2); the mask puts robot i's fresh action only into critic i."""
+        cfg, n = self.config, self.dims.n
+        now_sched = self._sched_features(b["obs"]) if self.scheduler is not None else None
         actor_in = b["obs"] if now_sched is None else torch.cat([b["obs"], now_sched], -1)
         pre_tanh = self.actor(actor_in.transpose(0, 1))  # (n, B, 2)
         fresh = torch.tanh(pre_tanh).transpose(0, 1)  # (B, n, 2)
@@ -591,22 +609,18 @@ class Learner:
             p.requires_grad_(True)
         _per_robot_clip(list(self.actor.parameters()), cfg.grad_clip)
         self.actor_opt.step()
+        return float(actor_loss.detach())
 
-        if use_sched:
-            for step in range(cfg.scheduler_steps):
-                obs = b["obs"] if step == 0 else self.buffer.sample(
-                    cfg.batch_size, self.gen, ("obs",))["obs"]
-                robots, tasks, _ = self.split(obs)
-                loss = self.scheduler_step(robots, tasks)
-            stats.scheduler_loss += loss
-        with torch.no_grad():
-            for net, target_net in ((self.actor, self.target_actor),
-                                    (self.critic, self.target_critic)):
-                for p, tp in zip(net.parameters(), target_net.parameters(), strict=True):
-                    tp.lerp_(p, cfg.tau)
-        stats.critic_loss += float(critic_loss.detach())
-        stats.actor_loss += float(actor_loss.detach())
-        stats.updates += 1
+    def _scheduler_steps(self, b: dict[str, torch.Tensor]) -> float:
+        """``scheduler_steps`` steps of the scheduler, the first on the critic's batch;
+        returns the last loss."""
+        cfg = self.config
+        for step in range(cfg.scheduler_steps):
+            obs = b["obs"] if step == 0 else self.buffer.sample(
+                cfg.batch_size, self.gen, ("obs",))["obs"]
+            robots, tasks, _ = self.split(obs)
+            loss = self.scheduler_step(robots, tasks)
+        return loss
 
     def scheduler_loss(self, robots: torch.Tensor, tasks: torch.Tensor) -> torch.Tensor:
         """The configured scheduler loss on robots (B, n, 2), tasks (B, M, 3)."""
