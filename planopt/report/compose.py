@@ -121,6 +121,61 @@ def _relative(path: str) -> str:
         return str(resolved)
 
 
+def _figure_blocks(suite: Suite, outcomes: list, palette, out_dir: Path) -> list[Block]:
+    """Per scenario: capture curves, trajectories and window curves (search), or the
+    job-shop bars."""
+    by_group = groups(outcomes)
+    blocks: list[Block] = []
+    for n, label in enumerate(suite.scenarios):
+        by_solver = {s: g for (sc, s), g in by_group.items() if sc == label}
+        kind = next(iter(by_solver.values()))[0].spec.kind
+        if kind == "uav_search":
+            seed = min(o.spec.seed for g in by_solver.values() for o in g)
+            drawn = [figures.capture_curves(label, by_solver, palette, out_dir,
+                                            f"capture_{n}.png"),
+                     figures.trajectories(label, by_solver, seed if seed is not None
+                                          else suite.seeds[0], out_dir,
+                                          f"trajectories_{n}.png"),
+                     figures.window_curves(label, by_solver, palette, out_dir,
+                                           f"windows_{n}.png")]
+        else:
+            drawn = [figures.assign_bars(label, by_solver, palette, out_dir,
+                                         f"jobshop_{n}.png")]
+        drawn = [d for d in drawn if d is not None]
+        if drawn:
+            blocks += [Heading(3, label), *drawn]
+    return blocks
+
+
+def _training_blocks(suite: Suite, out_dir: Path) -> list[Block]:
+    """The training curves where logs exist, the logs used, the entries without logs."""
+    if not suite.training:
+        return []
+    blocks: list[Block] = [Heading(2, "Training")]
+    curves = [c for c in (training_curve(t) for t in suite.training) if c is not None]
+    fig = figures.training_curves(curves, out_dir, "training.png")
+    if fig is not None:
+        blocks.append(fig)
+    used = [f"{t.label}: " + ", ".join(f"`{_relative(f)}`" for f in t.files)
+            for t in suite.training if t.files]
+    if used:
+        blocks.append(Paragraph("Logs (`planopt train`'s log.csv, one per seed):  \n"
+                                + "  \n".join(used)))
+    missing = [t.label for t in suite.training if not t.files]
+    if missing:
+        blocks.append(Paragraph(f"No training logs found for: {', '.join(missing)}."))
+    return blocks
+
+
+def _failed_blocks(outcomes: list) -> list[Block]:
+    failed = [o for o in outcomes if o.error]
+    blocks: list[Block] = [Heading(2, "Failed runs")] if failed else []
+    for o in failed:
+        blocks += [Paragraph(f"**{o.spec.scenario_label} / {o.spec.solver_label} / seed"
+                             f" {o.spec.seed}** (run `{o.key}`):"), Code(o.error)]
+    return blocks
+
+
 def build(suite: Suite, run: SuiteRun, info: RunInfo, out_dir: Path) -> list[Block]:
     """Every block of the report; figures are written into ``out_dir`` on the way."""
     outcomes = list(run.outcomes)
@@ -134,29 +189,8 @@ def build(suite: Suite, run: SuiteRun, info: RunInfo, out_dir: Path) -> list[Blo
                          " §3.4 at each window; robot_assignment: the gap is the first"
                          " decision's cost over the optimal assignment's, minus 1.")]
     blocks += summary_blocks(suite.scenarios, outcomes, suite.baselines)
-    by_group = groups(outcomes)
-    first_seed = suite.seeds[0]
-    figure_blocks: list[Block] = []
-    for n, label in enumerate(suite.scenarios):
-        by_solver = {s: g for (sc, s), g in by_group.items() if sc == label}
-        kind = next(iter(by_solver.values()))[0].spec.kind
-        drawn = []
-        if kind == "uav_search":
-            seed = min(o.spec.seed for g in by_solver.values() for o in g)
-            drawn += [figures.capture_curves(label, by_solver, palette, out_dir,
-                                             f"capture_{n}.png"),
-                      figures.trajectories(label, by_solver, seed if seed is not None
-                                           else first_seed, out_dir, f"trajectories_{n}.png"),
-                      figures.window_curves(label, by_solver, palette, out_dir,
-                                            f"windows_{n}.png")]
-        else:
-            drawn.append(figures.assign_bars(label, by_solver, palette, out_dir,
-                                             f"jobshop_{n}.png"))
-        drawn = [d for d in drawn if d is not None]
-        if drawn:
-            figure_blocks += [Heading(3, label), *drawn]
     blocks.append(Heading(2, "Figures"))
-    blocks += figure_blocks
+    blocks += _figure_blocks(suite, outcomes, palette, out_dir)
     windows = window_table(outcomes)
     blocks += [Heading(2, "Exact and relaxed solvers, per decision window")]
     blocks.append(windows if windows is not None else
@@ -164,26 +198,8 @@ def build(suite: Suite, run: SuiteRun, info: RunInfo, out_dir: Path) -> list[Blo
     prof = figures.profile(outcomes, palette, out_dir, "profile.png")
     if prof is not None:
         blocks += [Heading(2, "Decision time"), prof]
-    curves = [c for c in (training_curve(t) for t in suite.training) if c is not None]
-    if suite.training:
-        blocks.append(Heading(2, "Training"))
-        fig = figures.training_curves(curves, out_dir, "training.png")
-        if fig is not None:
-            blocks.append(fig)
-        used = [f"{t.label}: " + ", ".join(f"`{_relative(f)}`" for f in t.files)
-                for t in suite.training if t.files]
-        if used:
-            blocks.append(Paragraph("Logs (`planopt train`'s log.csv, one per seed):  \n"
-                                    + "  \n".join(used)))
-        missing = [t.label for t in suite.training if not t.files]
-        if missing:
-            blocks.append(Paragraph(f"No training logs found for: {', '.join(missing)}."))
-    failed = [o for o in outcomes if o.error]
-    if failed:
-        blocks.append(Heading(2, "Failed runs"))
-        for o in failed:
-            blocks += [Paragraph(f"**{o.spec.scenario_label} / {o.spec.solver_label} / seed"
-                                 f" {o.spec.seed}** (run `{o.key}`):"), Code(o.error)]
+    blocks += _training_blocks(suite, out_dir)
+    blocks += _failed_blocks(outcomes)
     blocks += [Heading(2, "Reproducing"),
                Paragraph(f"Run the command above from the repository root. Finished runs are"
                          f" cached in `runs/` by a hash of scenario, solver, seed and planopt"
