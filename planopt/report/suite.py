@@ -213,6 +213,48 @@ def parse_suite(raw: Any, path: str | Path) -> Suite:
         raise exc.with_source(source) from None
 
 
+def _entry_runs(entry: ScenarioEntry, spec: SuiteSpec, base: Path, field: str
+                ) -> tuple[str, list[str], list[RunSpec], list[int]]:
+    """One scenario entry's (label, solver labels, runs, seeds), every run checked by
+    ``planopt.load`` (schema, model, solver)."""
+    raw, origin = _scenario_raw(entry, base, f"{field}.scenario")
+    kind = raw.get("kind")
+    if kind not in MODELS:
+        raise InputError(f"the scenario's kind is {kind!r}; allowed: {', '.join(MODELS)}",
+                         field=f"{field}.scenario")
+    listed = entry.solvers if entry.solvers is not None else spec.solvers.get(kind)
+    if listed is None:
+        raise InputError(f"no solvers for this {kind} scenario: give `solvers` here or"
+                         f" `solvers: {{{kind}: [...]}}` at the top", field=field)
+    solvers = _solver_entries(listed, entry.exclude, kind, f"{field}.solvers")
+    if not solvers:
+        raise InputError("no solvers left to run", field=f"{field}.solvers")
+    seeds = _seed_list(entry.seeds if entry.seeds is not None else spec.seeds)
+    label, solver_labels, runs = entry.label, [], []
+    for j, solver in enumerate(solvers):
+        sfield = f"{field}.solvers[{j}]" if listed != "all" else f"{field}.solvers"
+        overrides = {**entry.overrides, **solver.overrides,
+                     **_run_overrides(solver, raw.get("solver") or {}, kind, sfield)}
+        try:
+            scenario = load(raw, source=origin, overrides=overrides)
+        except InputError as exc:
+            where = f" (scenario {origin}, with this entry's overrides)"
+            raise InputError("", problems=[
+                (f"{field}.{f}" if f else field, m + where) for f, m in exc.problems
+            ]) from None
+        label = label or scenario.name
+        solver_label = solver.label or solver.name
+        if solver_label in solver_labels:
+            raise InputError(f"solver label {solver_label!r} appears twice; give a `label`",
+                             field=sfield)
+        solver_labels.append(solver_label)
+        runs += [RunSpec(scenario_label=label, solver_label=solver_label, seed=seed,
+                         kind=kind, solver_name=solver.name,
+                         scenario=scenario_dict(scenario.model_copy(update={"seed": seed})))
+                 for seed in seeds]
+    return label, solver_labels, runs, seeds
+
+
 def _expand(spec: SuiteSpec, base: Path, source: str) -> Suite:
     runs: list[RunSpec] = []
     labels: list[str] = []
@@ -220,44 +262,9 @@ def _expand(spec: SuiteSpec, base: Path, source: str) -> Suite:
     seeds_used: set[int] = set()
     for i, entry in enumerate(spec.scenarios):
         field = f"scenarios[{i}]"
-        raw, origin = _scenario_raw(entry, base, f"{field}.scenario")
-        kind = raw.get("kind")
-        if kind not in MODELS:
-            raise InputError(f"the scenario's kind is {kind!r}; allowed: {', '.join(MODELS)}",
-                             field=f"{field}.scenario")
-        listed = entry.solvers if entry.solvers is not None else spec.solvers.get(kind)
-        if listed is None:
-            raise InputError(f"no solvers for this {kind} scenario: give `solvers` here or"
-                             f" `solvers: {{{kind}: [...]}}` at the top", field=field)
-        solvers = _solver_entries(listed, entry.exclude, kind, f"{field}.solvers")
-        seeds = _seed_list(entry.seeds if entry.seeds is not None else spec.seeds)
-        solver_labels: list[str] = []
-        label = entry.label
-        for j, solver in enumerate(solvers):
-            sfield = f"{field}.solvers[{j}]" if listed != "all" else f"{field}.solvers"
-            overrides = {**entry.overrides, **solver.overrides,
-                         **_run_overrides(solver, raw.get("solver") or {}, kind, sfield)}
-            try:
-                scenario = load(raw, source=origin, overrides=overrides)
-            except InputError as exc:
-                where = f" (scenario {origin}, with this entry's overrides)"
-                raise InputError("", problems=[
-                    (f"{field}.{f}" if f else field, m + where) for f, m in exc.problems
-                ]) from None
-            label = label or scenario.name
-            solver_label = solver.label or solver.name
-            if solver_label in solver_labels:
-                raise InputError(f"solver label {solver_label!r} appears twice; give a `label`",
-                                 field=sfield)
-            solver_labels.append(solver_label)
-            for seed in seeds:
-                seeded = scenario.model_copy(update={"seed": seed})
-                runs.append(RunSpec(scenario_label=label, solver_label=solver_label, seed=seed,
-                                    kind=kind, solver_name=solver.name,
-                                    scenario=scenario_dict(seeded)))
-            seeds_used.update(seeds)
-        if not solvers:
-            raise InputError("no solvers left to run", field=f"{field}.solvers")
+        label, solver_labels, entry_runs, seeds = _entry_runs(entry, spec, base, field)
+        runs += entry_runs
+        seeds_used.update(seeds)
         if label in labels:
             raise InputError(f"scenario label {label!r} appears twice; give a `label`",
                              field=f"{field}.label")
