@@ -6,16 +6,14 @@ import time
 
 import numpy as np
 
-from planopt.search.grid import footprint_offsets
+from planopt.search.grid import footprint_offsets, in_grid
 from planopt.search.sequential import marginal_union_value, precise_first, sequential_plan
 
 
 def first_step_coverage(window, i: int) -> np.ndarray:
     """(K_i, F) flat cells of UAV i's footprint after the first move of each path, -1 pads."""
-    ly, lx = window.shape
     pts = window.paths_xy[i][:, 0, None, :] + footprint_offsets(int(window.radius[i]))[None]
-    inside = (pts[..., 0] >= 0) & (pts[..., 0] < lx) & (pts[..., 1] >= 0) & (pts[..., 1] < ly)
-    return np.where(inside, pts[..., 1] * lx + pts[..., 0], -1)
+    return np.where(in_grid(pts, window.shape), pts[..., 1] * window.shape[1] + pts[..., 0], -1)
 
 
 class OneStepGreedySolver:

@@ -33,7 +33,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter, minimum_filter
 
 from planopt.assign.matching import match
-from planopt.search.grid import HEADINGS, heading_changes, zero_pad
+from planopt.search.grid import HEADINGS, heading_changes, in_grid, zero_pad
 from planopt.search.infomap import compensate
 
 _FAR = 10_000        # steps standing for "out of the reach table"
@@ -224,7 +224,7 @@ def hold_gains(handoff: Handoff, paths: tuple[np.ndarray, ...],
                 # footprint sums on the crop widened by r: cells beyond it see no mass
                 view = box_sum(zero_pad(m, r), r)
                 cx, cy = cells[:, t, 0] - x0 + r, cells[:, t, 1] - y0 + r
-                inside = (cx >= 0) & (cx < view.shape[1]) & (cy >= 0) & (cy < view.shape[0])
+                inside = in_grid(np.stack([cx, cy], axis=-1), view.shape)
                 held[inside] += view[cy[inside], cx[inside]]
             d_end = reach_steps(max_turn_deg, r, cells[:, -1], end_headings[i],
                                 sus.xy[j:j + 1])[:, 0]

@@ -83,13 +83,19 @@ def footprint_offsets(radius: int) -> np.ndarray:
     return out
 
 
+def in_grid(xy: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Bool mask, ``xy[..., 0]`` (x) in [0, Lx) and ``xy[..., 1]`` (y) in [0, Ly), for
+    ``shape`` (Ly, Lx): which of the points (..., 2) lie in the grid."""
+    ly, lx = shape
+    x, y = xy[..., 0], xy[..., 1]
+    return (x >= 0) & (x < lx) & (y >= 0) & (y < ly)
+
+
 def footprint_cells(cell: tuple[int, int], radius: int, shape: tuple[int, int]) -> np.ndarray:
     """Flat indices of the footprint of radius r around cell (x, y), clipped to the grid."""
-    ly, lx = shape
     pts = footprint_offsets(radius) + np.asarray(cell)
-    inside = (pts[:, 0] >= 0) & (pts[:, 0] < lx) & (pts[:, 1] >= 0) & (pts[:, 1] < ly)
-    pts = pts[inside]
-    return pts[:, 1] * lx + pts[:, 0]
+    pts = pts[in_grid(pts, shape)]
+    return pts[:, 1] * shape[1] + pts[:, 0]
 
 
 @lru_cache(maxsize=16)

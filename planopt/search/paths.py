@@ -12,7 +12,13 @@ from functools import cache
 
 import numpy as np
 
-from planopt.search.grid import HEADINGS, footprint_offsets, heading_changes, viable_states
+from planopt.search.grid import (
+    HEADINGS,
+    footprint_offsets,
+    heading_changes,
+    in_grid,
+    viable_states,
+)
 
 _FAR = 1 << 30  # padding offset: lands outside any grid
 _FLAT_PAD = -(1 << 40)  # padding of flat offsets (a flat offset itself may be negative)
@@ -63,11 +69,9 @@ def feasible_paths(xy: tuple[int, int], heading: int, horizon: int, max_turn_deg
 
     Returns (index into ``path_offsets`` (K',), cells (K', H, 2) as (x, y), headings (K', H)).
     """
-    ly, lx = shape
     offsets, headings = path_offsets(heading, horizon, max_turn_deg)
     cells = offsets + np.asarray(xy)
-    inside = ((cells[..., 0] >= 0) & (cells[..., 0] < lx) & (cells[..., 1] >= 0)
-              & (cells[..., 1] < ly)).all(axis=1)
+    inside = in_grid(cells, shape).all(axis=1)
     keep = np.flatnonzero(inside)
     end = cells[keep, -1]
     viable = viable_states(shape, max_turn_deg)[end[:, 1], end[:, 0], headings[keep, -1]]
@@ -96,5 +100,4 @@ def covered_cells(xy: tuple[int, int], heading: int, horizon: int, max_turn_deg:
         flat = _flat_coverage(heading, horizon, max_turn_deg, radius, lx)[keep]
         return np.where(flat != _FLAT_PAD, flat + (y * lx + x), -1)
     pts = coverage_offsets(heading, horizon, max_turn_deg, radius)[keep] + np.asarray(xy)
-    inside = (pts[..., 0] >= 0) & (pts[..., 0] < lx) & (pts[..., 1] >= 0) & (pts[..., 1] < ly)
-    return np.where(inside, pts[..., 1] * lx + pts[..., 0], -1)
+    return np.where(in_grid(pts, shape), pts[..., 1] * lx + pts[..., 0], -1)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planopt.search.grid import HEADINGS, footprint_offsets
+from planopt.search.grid import HEADINGS, footprint_offsets, in_grid
 from planopt.search.infomap import (
     InfoMap,
     bayes_update,
@@ -89,10 +89,8 @@ class World:
         k = self.params.target_count
         moves = self.target_rng.random(k) < self.params.speed_ratio
         direction = self.target_rng.integers(0, 8, k)
-        ly, lx = self.params.shape
         proposed = self.target_xy + HEADINGS[direction] * moves[:, None]
-        inside = ((proposed[:, 0] >= 0) & (proposed[:, 0] < lx) & (proposed[:, 1] >= 0)
-                  & (proposed[:, 1] < ly))
+        inside = in_grid(proposed, self.params.shape)
         self.target_xy = np.where(inside[:, None], proposed, self.target_xy)
 
     # ----------------------------------------------------------------- sensing
@@ -109,7 +107,7 @@ class World:
         pts = self.uav_xy[owner] + offsets
         # One draw per footprint cell in UAV order, in or out of the grid: a fixed count.
         draws = self.sensor_rng.random(len(pts))
-        inside = (pts[:, 0] >= 0) & (pts[:, 0] < lx) & (pts[:, 1] >= 0) & (pts[:, 1] < ly)
+        inside = in_grid(pts, (ly, lx))
         flat = pts[inside, 1] * lx + pts[inside, 0]
         sensor = prm.uav_type[owner[inside]]
         pd, pf = prm.p_detect[sensor], prm.p_false[sensor]
