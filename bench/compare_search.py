@@ -17,8 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import print_table, run  # noqa: E402
 
 import planopt  # noqa: E402
-from planopt.scenario import DEFAULT_SCENARIO, load_scenario, parse_set_pairs  # noqa: E402
-from planopt.search.episode import run_scenario  # noqa: E402
+from planopt.scenario import DEFAULT_SCENARIO, parse_set_pairs  # noqa: E402
 from planopt.stats import mean_ci  # noqa: E402
 
 SOLVERS = ["greedy", "greedy-no-potential", "greedy-no-coordination", "greedy-no-pheromone",
@@ -27,9 +26,9 @@ SOLVERS = ["greedy", "greedy-no-potential", "greedy-no-coordination", "greedy-no
 
 def one_run(args: tuple[str, str, int, dict]) -> tuple[str, int, int, int, float]:
     path, solver, seed, overrides = args
-    scenario = load_scenario(path, overrides={**overrides, "solver.name": solver, "seed": seed})
-    m = run_scenario(scenario).metrics
-    return solver, seed, m["targets_captured"], m["false_alarms"], m["coverage"]
+    m = planopt.solve(planopt.load(path, overrides={**overrides, "solver.name": solver,
+                                                    "seed": seed})).metrics
+    return solver, seed, m.targets_captured, m.false_alarms, m.coverage
 
 
 def ci95(values: np.ndarray) -> float:

@@ -18,7 +18,8 @@ import time
 import numpy as np
 from _util import run  # bench/ is the script's folder: on sys.path
 
-from planopt.scenario import load_scenario, parse_set_pairs
+import planopt
+from planopt.scenario import parse_set_pairs
 from planopt.search.episode import run_scenario
 from planopt.solvers import make_solver
 
@@ -27,7 +28,7 @@ class _GreedyWithGap:
     """Greedy's plans, each with milp's proven bound on the same window."""
 
     name = "greedy"
-    kind = "heuristic"
+    category = "heuristic"
     model = "uav_search"
 
     def __init__(self, time_limit: float, workers: int):
@@ -69,26 +70,26 @@ def main(argv: list[str] | None = None) -> None:
         overrides = {**extra, "seed": seed, "steps": args.steps,
                      "solver.time_limit": args.time_limit, "solver.horizon": args.horizon}
         started = time.perf_counter()
-        milp_run = run_scenario(load_scenario(None, overrides={**overrides, "solver.name": "milp",
-                                                              "solver.options":
-                                                                  {"workers": args.workers}}))
+        milp_run = planopt.solve(planopt.load(None, overrides={
+            **overrides, "solver.name": "milp", "solver.options": {"workers": args.workers}}))
         milp_s = time.perf_counter() - started
         greedy = _GreedyWithGap(args.time_limit, args.workers)
-        greedy_run = run_scenario(load_scenario(None, overrides=overrides), solver=greedy)
-        milp_status = [d["status"] for d in milp_run.decisions]
+        # the greedy solver that also asks the MILP for a bound: run through the model
+        greedy_run = run_scenario(planopt.load(None, overrides=overrides), solver=greedy)
+        milp_status = [d.status for d in milp_run.decisions]
         rows.append({
             "seed": seed,
-            "milp_captured": milp_run.metrics["targets_captured"],
-            "greedy_captured": greedy_run.metrics["targets_captured"],
-            "milp_false": milp_run.metrics["false_alarms"],
-            "greedy_false": greedy_run.metrics["false_alarms"],
+            "milp_captured": milp_run.metrics.targets_captured,
+            "greedy_captured": greedy_run.metrics.targets_captured,
+            "milp_false": milp_run.metrics.false_alarms,
+            "greedy_false": greedy_run.metrics.false_alarms,
             "greedy_gap": float(np.mean(greedy.gaps)),
             "greedy_gap_max": float(np.max(greedy.gaps)),
             "proven": float(np.mean(greedy.proven)),
             "milp_optimal": milp_status.count("optimal") / len(milp_status),
-            "milp_bounded": sum(d["bound"] is not None for d in milp_run.decisions)
+            "milp_bounded": sum(d.bound is not None for d in milp_run.decisions)
             / len(milp_run.decisions),
-            "milp_decision_median_s": milp_run.timing["decision_s"]["median"],
+            "milp_decision_median_s": milp_run.timing.decision_median_s,
             "milp_s": milp_s,
         })
         r = rows[-1]

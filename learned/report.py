@@ -152,34 +152,30 @@ def hungarian_reference(episodes: int = 200, seed: int = 1_000_003) -> float:
     """Mean return of hungarian + controller on the training runs' evaluation episodes
     (the runner seeds its env with the scenario seed, as ``evaluate`` does with
     ``Config.eval_seed``, so the states are the same)."""
-    from planopt.assign.episode import run_scenario
-    from planopt.scenario import load_scenario
+    import planopt
 
     base = Path(__file__).resolve().parent.parent / "planopt" / "scenarios" / "jobshop.yaml"
-    scenario = load_scenario(base, overrides={"solver.name": "hungarian",
-                                              "episodes": episodes, "seed": seed})
-    return float(run_scenario(scenario).metrics["episode_return"])
+    return float(planopt.solve(planopt.load(base, overrides={
+        "solver.name": "hungarian", "episodes": episodes, "seed": seed})).metrics.episode_return)
 
 
 def quality(checkpoints: list[str], out: Path, episodes: int, seed: int,
             reassign_every: int) -> list[dict]:
-    """Each checkpoint (and decoding) through ``planopt.assign.episode.run_scenario``."""
+    """Each checkpoint (and decoding) through ``planopt.solve``."""
     import torch
 
-    from planopt.assign.episode import run_scenario
-    from planopt.scenario import load_scenario
+    import planopt
 
     torch.set_num_threads(1)
     base = Path(__file__).resolve().parent.parent / "planopt" / "scenarios" / "jobshop.yaml"
 
     def run(name: str, options: dict) -> dict:
-        scenario = load_scenario(base, overrides={
+        m = planopt.solve(planopt.load(base, overrides={
             "solver.name": name, "solver.options": options, "episodes": episodes,
-            "seed": seed, "solver.reassign_every": reassign_every})
-        m = run_scenario(scenario).metrics
-        return {k: m[k] for k in ("episode_return", "optimal_assignment_rate",
-                                  "assignment_gap", "assignment_cost", "collisions",
-                                  "penalties")}
+            "seed": seed, "solver.reassign_every": reassign_every})).metrics
+        return {k: getattr(m, k) for k in ("episode_return", "optimal_assignment_rate",
+                                           "assignment_gap", "assignment_cost", "collisions",
+                                           "penalties")}
 
     rows = [{"solver": "hungarian + controller", **run("hungarian", {})}]
     for path in checkpoints:
