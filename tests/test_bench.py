@@ -1,0 +1,26 @@
+"""Every benchmark script still runs against the current API (tiny sizes; no timings are
+asserted: benchmarks measure, tests do not)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "bench"
+
+
+@pytest.mark.parametrize("args", [
+    ["compare_search.py", "--seeds", "2", "--solvers", "greedy,random", "--jobs", "1",
+     "--set", "steps=3"],
+    ["milp_vs_greedy.py", "--seeds", "1", "--steps", "2"],
+    ["cpsat_builder.py", "--windows", "1"],
+    ["assign.py", "--repeats", "1", "--size", "5"],
+    ["env.py", "--repeats", "1", "--steps", "3"],
+    ["window.py", "--suite", "default", "--windows", "1", "--solvers", "milp,greedy"],
+], ids=lambda a: a[0])
+def test_benchmark_runs(args):
+    done = subprocess.run([sys.executable, str(BENCH / args[0]), *args[1:]],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip()
