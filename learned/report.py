@@ -52,6 +52,39 @@ def mean_band(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mean, high - mean
 
 
+def _variant_summary(seeds: list[int], rows: list[list[dict]], episodes: np.ndarray,
+                     mean: np.ndarray, half: np.ndarray) -> dict:
+    """One variant's final return, when it converged, its times and throughput.
+
+    Converged: the first evaluation within 5 % of the final level (mean of the last two
+    evaluations of the seed-mean curve) that the curve never leaves again by more."""
+    length = len(mean)
+    final = mean[-2:].mean()
+    close = np.abs(mean - final) <= 0.05 * abs(final)
+    first = next((i for i in range(length) if close[i:].all()), length - 1)
+    steps = np.array([r[-1]["env_steps"] for r in rows])
+    train_s = np.array([r[-1]["train_s"] for r in rows])
+    cpu_s = np.array([r[-1]["cpu_s"] for r in rows])
+    summary = {
+        "seeds": seeds, "episodes": int(episodes[-1]),
+        "final_eval_return": {"mean": float(mean[-1]), "ci95": float(half[-1])},
+        "converged_at_episodes": int(episodes[first]),
+        "wall_s_to_convergence_median": float(np.median([r[first]["wall_s"] for r in rows])),
+        "cpu_s_to_convergence_median": float(np.median([r[first]["cpu_s"] for r in rows])),
+        "wall_s_total_median": float(np.median([r[-1]["wall_s"] for r in rows])),
+        "cpu_s_total_median": float(np.median(cpu_s)),
+        "env_steps_per_s_wall_median": float(np.median(steps / train_s)),
+        "env_steps_per_s_cpu_median": float(np.median(steps / cpu_s)),
+        "updates": int(rows[0][-1]["updates"]),
+    }
+    last = {k: np.array([r[-1].get(k, np.nan) for r in rows]) for k in
+            ("optimal_rate_argmax", "optimal_rate_hungarian", "gap_argmax",
+             "gap_hungarian", "conflict_rate_argmax", "eval_return_hungarian")}
+    if np.isfinite(last["optimal_rate_argmax"]).all():
+        summary["final_eval"] = {k: float(v.mean()) for k, v in last.items()}
+    return summary
+
+
 def curves(runs: Path, out: Path) -> dict:
     import matplotlib
 
@@ -70,31 +103,7 @@ def curves(runs: Path, out: Path) -> dict:
         label = VARIANT_LABELS.get(variant, variant) + f" ({len(rows)} seeds)"
         ax.plot(episodes, mean, label=label)
         ax.fill_between(episodes, mean - half, mean + half, alpha=0.25)
-        # Converged: the first evaluation within 5 % of the final level (mean of the last
-        # two evaluations of the seed-mean curve) that the curve never leaves again by more.
-        final = mean[-2:].mean()
-        close = np.abs(mean - final) <= 0.05 * abs(final)
-        first = next((i for i in range(length) if close[i:].all()), length - 1)
-        steps = np.array([r[-1]["env_steps"] for r in rows])
-        train_s = np.array([r[-1]["train_s"] for r in rows])
-        cpu_s = np.array([r[-1]["cpu_s"] for r in rows])
-        summary[variant] = {
-            "seeds": sorted(by_seed), "episodes": int(episodes[-1]),
-            "final_eval_return": {"mean": float(mean[-1]), "ci95": float(half[-1])},
-            "converged_at_episodes": int(episodes[first]),
-            "wall_s_to_convergence_median": float(np.median([r[first]["wall_s"] for r in rows])),
-            "cpu_s_to_convergence_median": float(np.median([r[first]["cpu_s"] for r in rows])),
-            "wall_s_total_median": float(np.median([r[-1]["wall_s"] for r in rows])),
-            "cpu_s_total_median": float(np.median(cpu_s)),
-            "env_steps_per_s_wall_median": float(np.median(steps / train_s)),
-            "env_steps_per_s_cpu_median": float(np.median(steps / cpu_s)),
-            "updates": int(rows[0][-1]["updates"]),
-        }
-        last = {k: np.array([r[-1].get(k, np.nan) for r in rows]) for k in
-                ("optimal_rate_argmax", "optimal_rate_hungarian", "gap_argmax",
-                 "gap_hungarian", "conflict_rate_argmax", "eval_return_hungarian")}
-        if np.isfinite(last["optimal_rate_argmax"]).all():
-            summary[variant]["final_eval"] = {k: float(v.mean()) for k, v in last.items()}
+        summary[variant] = _variant_summary(sorted(by_seed), rows, episodes, mean, half)
     reference = hungarian_reference()
     ax.axhline(reference, color="k", ls="--", lw=1,
                label=f"hungarian + go-to-goal controller, same episodes ({reference:.1f})")

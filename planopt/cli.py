@@ -190,7 +190,12 @@ def build_parser() -> argparse.ArgumentParser:
                     " heuristic and learned planners, compared on one objective.")
     parser.add_argument("--version", action="version", version=f"planopt {__version__}")
     sub = parser.add_subparsers(dest="verb", required=True, metavar="VERB")
+    _add_solve(sub)
+    _add_others(sub)
+    return parser
 
+
+def _add_solve(sub) -> None:
     solve = sub.add_parser("solve", help="run a scenario with a solver",
                            description="Run a scenario (default: the packaged uav_search"
                                        " scenario) and print what the team achieved.")
@@ -216,6 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     solve.set_defaults(func=cmd_solve)
 
+
+def _add_others(sub) -> None:
     validate = sub.add_parser("validate", help="check a scenario file, list every problem")
     validate.add_argument("scenario", nargs="?")
     validate.set_defaults(func=cmd_validate)
@@ -244,7 +251,6 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("name", nargs="?", help="one benchmark (default: all)")
     bench.add_argument("rest", nargs=argparse.REMAINDER, help="passed to the benchmark")
     bench.set_defaults(func=cmd_bench)
-    return parser
 
 
 class Terminated(KeyboardInterrupt):

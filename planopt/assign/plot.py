@@ -14,9 +14,21 @@ ROBOT_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown
 
 
 def plot_episode(result: Result, path, episode: int = 0) -> None:
+    """The shop floor of ``episode`` (left) and the reward per step (right), as a PNG."""
     import matplotlib
 
     matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 6), gridspec_kw={"width_ratios": [1.2, 1]})
+    _floor_panel(ax, result, episode)
+    _reward_panel(ax2, result)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def _floor_panel(ax, result: Result, episode: int) -> None:
+    """Machines (needing ones shaded by priority), each robot's path and first task."""
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
 
@@ -25,7 +37,6 @@ def plot_episode(result: Result, path, episode: int = 0) -> None:
     machines, needs = tr["machine_pos"][episode], tr["needs"][episode]
     priority = tr["priority"][episode]
     plan = tr["first_plan"][episode] if tr["first_plan"] else []
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 6), gridspec_kw={"width_ratios": [1.2, 1]})
     cmap = plt.get_cmap("Reds")
     top = max(float(priority.max()), 1e-9)
     for j, (x, y) in enumerate(machines):
@@ -61,7 +72,10 @@ def plot_episode(result: Result, path, episode: int = 0) -> None:
     if traj.shape[1] <= 10:
         ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
 
-    rewards = tr["rewards"]                                  # (T, episodes)
+
+def _reward_panel(ax2, result: Result) -> None:
+    """The team reward per step, mean over episodes with its 95 % band."""
+    rewards = result.trace["rewards"]                        # (T, episodes)
     steps = np.arange(1, rewards.shape[0] + 1)
     mean = rewards.mean(axis=1)
     ax2.plot(steps, mean, color="tab:blue", label=f"mean over {rewards.shape[1]} episodes")
@@ -75,5 +89,3 @@ def plot_episode(result: Result, path, episode: int = 0) -> None:
                   f" {m.assignment_cost:.3f}", fontsize=9)
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=8)
-    fig.tight_layout()
-    save_figure(fig, path)

@@ -198,10 +198,30 @@ def _gram(rows: sp.csr_matrix) -> np.ndarray:
     return dense @ dense.T
 
 
+def _conflict_rows(window: Window, kept: list[np.ndarray], path_uav: np.ndarray) -> sp.csr_matrix:
+    """(R, P) at-most-one rows: a vertex row per (step, cell) and a swap row per (step,
+    undirected move) that paths of two or more UAVs share (positions 0..H, the start
+    cell prepended)."""
+    n_cells, h = window.n_cells, window.horizon
+    n_paths = len(path_uav)
+    full = [np.concatenate([np.full((len(k), 1), window.start_cell[i]), window.paths[i][k]],
+                           axis=1) for i, k in enumerate(kept)]
+    full = np.concatenate(full).astype(np.int64)           # (P, H + 1)
+    steps = np.arange(1, h + 1)
+    vertex_keys = (steps[None, :] * n_cells + full[:, 1:]).ravel()
+    lo = np.minimum(full[:, :-1], full[:, 1:])
+    hi = np.maximum(full[:, :-1], full[:, 1:])
+    swap_keys = ((steps[None, :] * n_cells + lo) * n_cells + hi).ravel()
+    path_of = np.repeat(np.arange(n_paths), h)
+    uav_of = path_uav[path_of]
+    return sp.vstack([_rows(vertex_keys, uav_of, path_of, n_paths),
+                      _rows(swap_keys, uav_of, path_of, n_paths)]).tocsr()
+
+
 def _assemble(window: Window, kept: list[np.ndarray],
               representative: list[np.ndarray]) -> WindowModel:
     """The model over the paths ``kept[i]`` (window path indices) of each UAV i."""
-    n, n_cells, h = window.n_uavs, window.n_cells, window.horizon
+    n, n_cells = window.n_uavs, window.n_cells
     counts = np.array([len(k) for k in kept])
     offset = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     n_paths = int(offset[-1])
@@ -237,20 +257,7 @@ def _assemble(window: Window, kept: list[np.ndarray],
     cover = sp.csr_matrix((np.ones(int(keep.sum())), (cell_row[inc_cell[keep]], inc_path[keep])),
                           shape=(len(cells), n_paths))
 
-    # conflicts: positions 0..H with the start cell prepended
-    full = [np.concatenate([np.full((len(k), 1), window.start_cell[i]), window.paths[i][k]],
-                           axis=1) for i, k in enumerate(kept)]
-    full = np.concatenate(full).astype(np.int64)           # (P, H + 1)
-    steps = np.arange(1, h + 1)
-    vertex_keys = (steps[None, :] * n_cells + full[:, 1:]).ravel()
-    lo = np.minimum(full[:, :-1], full[:, 1:])
-    hi = np.maximum(full[:, :-1], full[:, 1:])
-    swap_keys = ((steps[None, :] * n_cells + lo) * n_cells + hi).ravel()
-    path_of = np.repeat(np.arange(n_paths), h)
-    uav_of = path_uav[path_of]
-    conflicts = sp.vstack([_rows(vertex_keys, uav_of, path_of, n_paths),
-                           _rows(swap_keys, uav_of, path_of, n_paths)]).tocsr()
-
+    conflicts = _conflict_rows(window, kept, path_uav)
     links = [_row_links(conflicts, path_uav), _row_links(cover, path_uav)]
     return WindowModel(offset=offset, path_uav=path_uav, path_index=path_index,
                        representative=tuple(representative),

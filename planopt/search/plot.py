@@ -11,14 +11,24 @@ TYPE_COLOURS = ("tab:orange", "tab:cyan", "tab:pink", "tab:olive", "tab:purple")
 
 
 def plot_episode(result: Result, path) -> None:
+    """Trajectories over the final map (left) and the capture curve (right), as a PNG."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 6.6), gridspec_kw={"width_ratios": [1.25, 1]})
+    _map_panel(fig, ax, result)
+    _capture_panel(ax2, result)
+    fig.tight_layout()
+    fig.subplots_adjust(bottom=0.14)  # room for the map's legend below its axis
+    save_figure(fig, path)
+
+
+def _map_panel(fig, ax, result: Result) -> None:
+    """The final p, each UAV's trajectory by type, targets not found, captures, FAs."""
     tr = result.trace
     ly, lx = tr["final_p"].shape
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 6.6), gridspec_kw={"width_ratios": [1.25, 1]})
     im = ax.imshow(tr["final_p"], origin="lower", cmap="Greys", vmin=0, vmax=1,
                    extent=(-0.5, lx - 0.5, -0.5, ly - 0.5))
     fig.colorbar(im, ax=ax, fraction=0.046, pad=0.03, label="final target probability p")
@@ -53,19 +63,20 @@ def plot_episode(result: Result, path) -> None:
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=5, fontsize=8,
               frameon=False)
 
+
+def _capture_panel(ax, result: Result) -> None:
+    """Captures and false alarms over the steps."""
+    tr = result.trace
     steps = tr["steps"]
     curve = capture_curve([c[0] for c in tr["captures"]], steps)
     fa_curve = capture_curve([f[0] for f in tr["false_alarms"]], steps)
-    ax2.step(np.arange(steps + 1), curve, where="post", color="tab:green",
-             label="targets captured")
-    ax2.step(np.arange(steps + 1), fa_curve, where="post", color="tab:red", ls="--",
-             label="false alarms")
-    ax2.axhline(result.metrics.targets, color="grey", lw=0.8, ls=":", label="targets")
-    ax2.set_xlabel("step")
-    ax2.set_ylabel("count")
-    ax2.set_title("capture curve")
-    ax2.legend(loc="upper left")
-    ax2.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.subplots_adjust(bottom=0.14)  # room for the map's legend below its axis
-    save_figure(fig, path)
+    ax.step(np.arange(steps + 1), curve, where="post", color="tab:green",
+            label="targets captured")
+    ax.step(np.arange(steps + 1), fa_curve, where="post", color="tab:red", ls="--",
+            label="false alarms")
+    ax.axhline(result.metrics.targets, color="grey", lw=0.8, ls=":", label="targets")
+    ax.set_xlabel("step")
+    ax.set_ylabel("count")
+    ax.set_title("capture curve")
+    ax.legend(loc="upper left")
+    ax.grid(alpha=0.3)
