@@ -9,7 +9,8 @@ The CLI, the report engine and the benchmarks are clients of these functions. Ea
 is a module (``MODELS``) that provides ``MODEL``, ``STEPS_FIELD``,
 ``check_scenario(scenario, category) -> [(field, problem)]``,
 ``estimate(scenario, category) -> Estimate``, ``make_scenario_solver(scenario)``,
-``progress_total(scenario)``, ``run_scenario(scenario, solver, tracker, frames) -> Result``,
+``first_problem(scenario)``, ``progress_total(scenario)``,
+``run_scenario(scenario, solver, tracker, frames) -> Result``,
 ``plot_result(result, path)`` and ``animate_result(result, path, fps)``.
 """
 
@@ -119,6 +120,15 @@ def solve(scenario: ScenarioLike = None, *, solver: str | None = None, seed: int
     with track(module.progress_total(loaded), label, quiet=not progress) as tracker:
         return module.run_scenario(loaded, built, tracker=tracker or NULL_TRACKER,
                                    frames=frames)
+
+
+def check_first_decision(scenario: Scenario, solver) -> None:
+    """Everything a solver checks only against a problem (e.g. robot indices of a
+    ``forbidden`` pair, enumerate's plan count): its optional ``check`` on the first
+    decision's problem. ``planopt validate`` runs it, so it refuses what ``solve`` would."""
+    check = getattr(solver, "check", None)
+    if check is not None:
+        check(model_module(scenario.kind).first_problem(scenario))
 
 
 def estimate(scenario: ScenarioLike = None) -> Estimate:

@@ -109,8 +109,10 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from planopt import api
 
     scenario = _load(args.scenario)
-    try:  # build the solver as solve does before its first step (a checkpoint is read)
-        api.model_module(scenario.kind).make_scenario_solver(scenario)
+    try:  # build the solver as solve does before its first step (a checkpoint is read),
+        # and let it check its options against the first decision
+        solver = api.model_module(scenario.kind).make_scenario_solver(scenario)
+        api.check_first_decision(scenario, solver)
     except InputError as exc:
         raise (exc if exc.source else exc.with_source(args.scenario or "scenario")) from None
     print(f"ok: {args.scenario or 'default scenario'}: {scenario.kind} '{scenario.name}',"

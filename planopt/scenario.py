@@ -31,6 +31,7 @@ from planopt.errors import InputError
 # number (an int is still a valid float). Coercing them silently runs something else than
 # what the user wrote.
 Int = Annotated[int, Strict()]
+Bool = Annotated[bool, Strict()]   # 1 and "true" are not booleans
 Real = Annotated[float, Strict()]
 Probability = Annotated[Real, Field(ge=0.0, le=1.0)]
 # Weights and priorities at most 1e12: sums and products of a few of them stay finite
@@ -283,7 +284,7 @@ class MachineSpec(_Spec):
     """One machine at ``pos`` (arena units); ``priority`` counts only if ``needs``."""
 
     pos: tuple[Real, Real]
-    needs: bool = False
+    needs: Bool = False
     priority: NonNegative = 0.0
 
     _check_pos = field_validator("pos")(classmethod(lambda cls, v: _in_arena(v)))
@@ -324,7 +325,7 @@ class AssignWorldSpec(_Spec):
     ] = MachineLayoutSpec()
     reward: Literal["spread", "paper"] = "spread"
     priority_weight: NonNegative = Field(0.0, description="kappa: distance x (1 + kappa p_j)")
-    machines_collide: bool = True
+    machines_collide: Bool = True
 
     @field_validator("robots")
     @classmethod
@@ -430,7 +431,7 @@ def pydantic_problems(exc: ValidationError, reference: str = "the scenario refer
         if err["type"] == "extra_forbidden":
             message = f"unknown key (check the spelling; see {reference} in README)"
         elif "input" in err and err["type"] not in ("missing",) and not isinstance(
-                err["input"], dict | list):
+                err["input"], dict | list) and "got " not in message:
             message += f" (got {err['input']!r})"
         path = _field_path(loc)
         # A union reports one error per member; keep the first, most specific one.
@@ -464,10 +465,17 @@ def parse_set_pairs(items: list[str]) -> dict[str, Any]:
         if not eq or not key.strip():
             raise InputError(f"{item!r} is not KEY=VALUE (e.g. objective.mode=paper)",
                              field="--set")
+        if len(text) > MAX_YAML_BYTES:
+            raise InputError(f"the value of {key.strip()!r} is longer than"
+                             f" {MAX_YAML_BYTES // 2 ** 20} MB", field="--set")
         try:
-            out[key.strip()] = yaml.safe_load(text)
-        except yaml.YAMLError:
-            raise InputError(f"{item!r}: the value is not valid YAML", field="--set") from None
+            out[key.strip()] = parse_yaml(text)  # the file's limits: aliases, duplicate keys
+        except YamlTooLarge as exc:
+            raise InputError(f"{key.strip()}: {exc}", field="--set") from None
+        except yaml.YAMLError as exc:
+            why = getattr(exc, "problem", None)
+            raise InputError(f"{item!r}: the value is not valid YAML"
+                             + (f" ({why})" if why else ""), field="--set") from None
     return out
 
 
@@ -561,6 +569,9 @@ def read_yaml(path: str | Path) -> Any:
     InputError naming the file (and the line, for bad YAML)."""
     source = str(path)
     try:
+        if Path(path).exists() and not Path(path).is_file():  # a FIFO would block the open
+            kind = "a folder" if Path(path).is_dir() else "not a regular file"
+            raise InputError(f"is {kind}; give a YAML file", source=source)
         with open(path, "rb") as handle:  # at most the limit: /dev/zero must not fill memory
             raw = handle.read(MAX_YAML_BYTES + 1)
         if len(raw) > MAX_YAML_BYTES:

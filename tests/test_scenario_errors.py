@@ -135,9 +135,14 @@ def test_unreadable_file(tmp_path, capsys):
     assert "cannot read the file" in capsys.readouterr().err
 
 
-def test_directory_and_bad_yaml(tmp_path, capsys):
+def test_directory_fifo_device_and_bad_yaml(tmp_path, capsys):
     assert main(["solve", str(tmp_path)]) == 2
-    assert "cannot read the file" in capsys.readouterr().err
+    assert "is a folder; give a YAML file" in capsys.readouterr().err
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)  # opening it would wait for a writer for ever
+    for special in (fifo, "/dev/zero"):
+        assert main(["validate", str(special)]) == 2
+        assert "is not a regular file" in capsys.readouterr().err
     path = tmp_path / "broken.yaml"
     path.write_text("kind: uav_search\nworld: {grid: [3, 3\n")
     assert main(["solve", str(path)]) == 2
@@ -244,3 +249,37 @@ def test_a_bad_cell_of_a_prior_map_is_one_line_naming_the_cell(tmp_path, capsys)
     lines = capsys.readouterr().err.strip().splitlines()
     assert lines == [f"error: {path}: world.map.prior[3][4]: Input should be less than or equal"
                      " to 1 (got 1.5)"]
+
+
+def test_set_values_have_the_files_limits(capsys):
+    bomb = "[" + ",".join(["*a"] * 10) + "]"
+    levels = zip("abcde", "bcdef", strict=True)  # each level: ten of the one before
+    value = "{a: &a [1,1,1,1,1,1,1,1,1,1], " + ", ".join(
+        f"{k}: &{k} " + bomb.replace("*a", f"*{p}") for p, k in levels) + "}"
+    assert main(["solve", "--quiet", "--set", f"solver.options={value}"]) == 2
+    assert "expands to more than" in capsys.readouterr().err
+    assert main(["solve", "--quiet", "--set", "solver.options={a: 1, a: 2}"]) == 2
+    assert "duplicate key" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("raw", "words"), [
+    ({"kind": "robot_assignment", "solver": {"name": "milp",
+                                             "options": {"forbidden": [[0, 99]]}}},
+     "solver.options.forbidden: forbidden[0] = [0, 99]: robot must be in 0..2"),
+    ({"kind": "robot_assignment", "solver": {"name": "milp", "options": {"must_serve": [0]}},
+      "world": {"machines": [{"pos": [0, 0], "needs": False},
+                             {"pos": [0.5, 0], "needs": True, "priority": 1}]}},
+     "solver.options.must_serve: machine 0 is not a needing machine"),
+    ({"kind": "uav_search", "solver": {"name": "enumerate", "options": {"max_plans": 1000}}},
+     "joint plans"),
+    ({"kind": "robot_assignment", "world": {"machines_collide": 1}},
+     "world.machines_collide: Input should be a valid boolean"),
+    ({"kind": "robot_assignment", "world": {"machines": [
+        {"pos": [0, 0], "needs": "true", "priority": 1}]}},
+     "world.machines[0].needs: Input should be a valid boolean"),
+])
+def test_validate_refuses_what_the_first_decision_would(raw, words, tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    assert main(["validate", str(path)]) == 2
+    assert words in capsys.readouterr().err

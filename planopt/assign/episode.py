@@ -158,6 +158,13 @@ def run_scenario(scenario: RobotAssignmentScenario, solver: Solver | None = None
                   timing=Timing.of(decisions, time.perf_counter() - started), trace=trace)
 
 
+def first_problem(scenario: RobotAssignmentScenario):
+    """The first decision of the first episode (what a solver's ``check`` is given)."""
+    env = JobShopEnv(scenario.world, batch=1, seed=scenario.seed)
+    env.reset()
+    return problem_from_env(env, 0, scenario.solver.time_limit)
+
+
 def progress_total(scenario: RobotAssignmentScenario) -> int:
     """Units of progress of a run: one per assignment decision and one per env step."""
     rounds = len(decision_steps(scenario.world.steps, scenario.solver.reassign_every))

@@ -128,6 +128,12 @@ class MilpSolver:
         self.seed = int(seed)
         self.num_workers = int(num_workers)
 
+    def check(self, problem: AssignmentProblem) -> None:
+        """The options against a problem of the scenario (robot and machine indices in
+        range); ``planopt validate`` calls it on the first decision."""
+        allowed_pairs(problem, self.forbidden, self.capabilities)
+        self._must_columns(problem)
+
     def _must_columns(self, problem: AssignmentProblem) -> list[int]:
         """Task columns of ``must_serve``; InputError for a machine that needs nothing."""
         column = {int(j): k for k, j in enumerate(problem.tasks)}

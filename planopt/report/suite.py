@@ -34,11 +34,14 @@ from planopt.solvers import MODELS, check_options, solver_class, solver_names
 # Constructor options that set a solver's thread count. Where a solver has one and the suite
 # leaves it unset, each run gets 1: runs already fill every core, one per worker.
 THREAD_OPTIONS = ("workers", "num_workers", "threads")
-SeedList = Annotated[list[Annotated[int, Field(ge=0)]], Field(min_length=1)]
+MAX_SEEDS = 10_000      # seeds of one suite entry
+MAX_RUNS = 20_000       # runs of one suite (the search report has 480)
+SeedList = Annotated[list[Annotated[int, Field(ge=0)]], Field(min_length=1, max_length=MAX_SEEDS)]
 # a count (seeds 0..n-1) or a list of seeds; told apart by the input, so an error speaks of
 # the form the user wrote
 Seeds = Annotated[
-    Annotated[Annotated[int, Field(ge=1)], Tag("Count")] | Annotated[SeedList, Tag("List")],
+    Annotated[Annotated[int, Field(ge=1, le=MAX_SEEDS)], Tag("Count")]
+    | Annotated[SeedList, Tag("List")],
     Discriminator(lambda v: "List" if isinstance(v, list) else "Count")]
 
 
@@ -264,6 +267,9 @@ def _expand(spec: SuiteSpec, base: Path, source: str) -> Suite:
         field = f"scenarios[{i}]"
         label, solver_labels, entry_runs, seeds = _entry_runs(entry, spec, base, field)
         runs += entry_runs
+        if len(runs) > MAX_RUNS:
+            raise InputError(f"the suite has more than {MAX_RUNS:,} runs (scenarios x solvers x"
+                             " seeds); split it", field=field)
         seeds_used.update(seeds)
         if label in labels:
             raise InputError(f"scenario label {label!r} appears twice; give a `label`",

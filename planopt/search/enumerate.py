@@ -53,8 +53,9 @@ class EnumerateSolver:
         self.max_plans = max_plans
         self.time_limit = float(time_limit)
 
-    def plan(self, window: Window) -> Decision:
-        started = time.perf_counter()
+    def check(self, window: Window) -> None:
+        """InputError where ``window`` has more joint plans than ``max_plans``;
+        ``planopt validate`` calls it on the first window."""
         counts = window.path_counts()
         total = math.prod(counts)
         if total > self.max_plans:
@@ -63,6 +64,12 @@ class EnumerateSolver:
                 f" ({' x '.join(map(str, counts))} paths per UAV), over the limit of"
                 f" max_plans={self.max_plans:,}; use milp, or raise solver.options.max_plans",
                 field="solver.name")
+
+    def plan(self, window: Window) -> Decision:
+        started = time.perf_counter()
+        self.check(window)
+        counts = window.path_counts()
+        total = math.prod(counts)
         n = window.n_uavs
         own = [window.own_gain(i) for i in range(n)]
         reach, dense = _dense_coverage(window)

@@ -159,6 +159,12 @@ def run_scenario(scenario: UavSearchScenario, solver: Solver | None = None,
                   timing=Timing.of(decisions, time.perf_counter() - started), trace=trace)
 
 
+def first_problem(scenario: UavSearchScenario) -> Window:
+    """The first decision window of the scenario (what a solver's ``check`` is given)."""
+    params = SearchParams.from_scenario(scenario)
+    return window_at(World(params, scenario.seed), scenario, make_belief(params))
+
+
 def progress_total(scenario: UavSearchScenario) -> int:
     """Units of progress of a run: one per step."""
     return scenario.steps
