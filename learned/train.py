@@ -296,6 +296,33 @@ def build_config(algorithm: str, args: argparse.Namespace):
         raise InputError(str(exc), source=args.config, field="config") from None
 
 
+def training_estimate(config, world):
+    """Peak memory of a training run (``planopt.budget.Estimate``; its time is not limited:
+    training is long by design): the replay buffer, the batched envs, and every robot's
+    actor and critic with Adam state and targets (float32)."""
+    from planopt.assign.instances import machine_count, needing_count
+    from planopt.budget import Estimate
+
+    n, m = world.robot_count, machine_count(world)
+    obs_dim = 4 + 4 * m + 2 * (n - 1)
+    transition = 2 * n * obs_dim + 3 * n + 1
+    buffer = 4.0 * transition * config.buffer_size
+    envs = 8.0 * 12 * (n * (n + m)) * max(config.n_envs, config.eval_episodes)
+    critic_in = n * obs_dim + 2 * n + n * needing_count(world)
+    widths = [critic_in, *config.critic_units, 1]
+    actor_widths = [obs_dim + 3, *config.actor_units, 2]
+    params = n * (sum(a * b for a, b in zip(widths, widths[1:], strict=False))
+                  + sum(a * b for a, b in zip(actor_widths, actor_widths[1:], strict=False)))
+    nets = 4.0 * params * 5          # weights, grads, Adam's two moments, targets
+    batch = 4.0 * config.batch_size * n * critic_in * 3
+    total = buffer + envs + nets + batch + 300e6  # + torch itself
+    field = "buffer_size" if buffer >= max(envs, nets, batch) else "--scenario (world.robots)"
+    return Estimate(bytes=total, memory_field=field,
+                    memory_detail=f"replay {config.buffer_size:,} x {transition:,} floats,"
+                                  f" {n:,} robots' networks of {params / n:,.0f} weights",
+                    seconds=0.0, time_field="episodes", time_detail="")
+
+
 def _saved_run(out: Path):
     """(Config, world) of the run in ``out`` from its config.json; a missing or damaged
     file is an InputError that says how to start afresh."""
@@ -347,6 +374,11 @@ def main(algorithm: str, argv: list[str]) -> int:
     elif (out / "resume.pt").exists() and not args.force:
         raise InputError(f"{out} holds a run; pass --resume to continue it or --force to"
                          " start afresh", field="--out")
+    from planopt import budget
+
+    too_large = budget.problems(training_estimate(config, world))
+    if too_large:
+        raise InputError("", source=args.scenario or args.config, problems=too_large)
     last = train(config, world, out, resume=args.resume, quiet=args.quiet, command=command)
     if not args.quiet:
         print(f"wrote {out}/policy.pt, {out}/log.csv; final eval return"

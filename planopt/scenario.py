@@ -532,6 +532,7 @@ class _UniqueKeyLoader(yaml.SafeLoader):
 
 MAX_YAML_BYTES = 10 * 1024 * 1024   # a scenario or suite file larger than this is refused
 MAX_YAML_VALUES = 1_000_000         # values after expanding aliases ("billion laughs")
+MAX_YAML_DEPTH = 64                 # nesting levels (a scenario has about five)
 
 
 class YamlTooLarge(yaml.YAMLError):
@@ -542,24 +543,29 @@ def _check_expansion(data: Any) -> None:
     """Count values as if every alias were copied out; stop past MAX_YAML_VALUES. Aliases
     share one object, so a 1 KB file can stand for 10^9 values that any later copy or
     serialisation would build."""
-    count, stack = 0, [data]
+    count, stack = 0, [(data, 0)]
     while stack:
-        node = stack.pop()
+        node, depth = stack.pop()
         count += 1
         if count > MAX_YAML_VALUES:
             raise YamlTooLarge(f"the document expands to more than {MAX_YAML_VALUES:,} values"
                                " (through aliases)")
+        if depth > MAX_YAML_DEPTH:
+            raise YamlTooLarge(f"the document nests deeper than {MAX_YAML_DEPTH} levels")
         if isinstance(node, dict):
-            stack.extend(node.keys())
-            stack.extend(node.values())
+            stack.extend((child, depth + 1) for child in (*node.keys(), *node.values()))
         elif isinstance(node, list):
-            stack.extend(node)
+            stack.extend((child, depth + 1) for child in node)
 
 
 def parse_yaml(text: str) -> Any:
     """The YAML document in ``text`` (safe tags only; a duplicate key, or aliases expanding
     past MAX_YAML_VALUES, is a YAMLError)."""
-    data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
+    try:
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
+    except RecursionError:  # e.g. 20,000 nested brackets: the loader recurses per level
+        raise YamlTooLarge("the document nests too deeply (a scenario is a few levels"
+                           " deep)") from None
     _check_expansion(data)
     return data
 

@@ -283,3 +283,15 @@ def test_validate_refuses_what_the_first_decision_would(raw, words, tmp_path, ca
     path.write_text(yaml.safe_dump(raw))
     assert main(["validate", str(path)]) == 2
     assert words in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("text", [
+    "kind: uav_search\nsolver: {options: {a: " + "[" * 20000 + "]" * 20000 + "}}\n",
+    "kind: uav_search\nworld: " + "{a: " * 5000 + "1" + "}" * 5000 + "\n",
+    "kind: uav_search\nworld: " + "{a: " * 100 + "1" + "}" * 100 + "\n",
+], ids=["20000 lists", "5000 mappings", "100 mappings"])
+def test_deep_nesting_is_refused_not_a_recursion_error(text, tmp_path, capsys):
+    path = tmp_path / "deep.yaml"
+    path.write_text(text)
+    assert main(["validate", str(path)]) == 2
+    assert "the document nests" in capsys.readouterr().err

@@ -167,3 +167,18 @@ def test_damaged_runs_and_odd_paths_are_input_errors(tmp_path, capsys):
     (run / "config.json").write_text('{"config": {}, "world": {}}')
     assert main(["train", "att-sched", "--out", str(run), "--resume", "--quiet"]) == 2
     assert "resume.pt cannot be read" in capsys.readouterr().err
+
+
+def test_a_training_run_too_large_for_memory_is_refused_first(tmp_path, capsys):
+    import yaml
+
+    from planopt.cli import main
+
+    shop = tmp_path / "shop.yaml"
+    shop.write_text(yaml.safe_dump({"kind": "robot_assignment", "world": {"robots": 10000}}))
+    out = tmp_path / "run"
+    assert main(["train", "att-sched", "--scenario", str(shop), "--out", str(out),
+                 "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "the run needs about" in err and "world.robots" in err
+    assert not out.exists()
