@@ -359,6 +359,9 @@ def main(algorithm: str, argv: list[str]) -> int:
         world = AssignWorldSpec()
     if out.exists() and not out.is_dir():
         raise InputError(f"{out} is a file; the run folder must be a folder", field="--out")
+    from planopt.results import check_folder
+
+    check_folder(out, "--out")
     if args.resume:
         if not (out / "resume.pt").is_file():
             raise InputError(f"no run to resume in {out} (resume.pt missing)", field="--resume")

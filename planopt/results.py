@@ -187,6 +187,32 @@ def dumps(data: Any) -> str:
 MAX_NAME = 200  # characters in an output's file name: the temporary name adds about 20
 
 
+def check_folder(path: str | Path, flag: str) -> Path:
+    """An output folder that exists or can be made, and takes new files (checked by really
+    creating one in the nearest folder that exists)."""
+    text = str(path)
+    if not text.strip():
+        raise InputError("needs a folder name", field=flag)
+    target = Path(text)
+    if target.exists() and not target.is_dir():
+        raise InputError(f"{text} exists and is not a folder", field=flag)
+    _check_writable(target if target.is_dir() else target.parent, flag)
+    return target
+
+
+def _check_writable(folder: Path, flag: str) -> None:
+    while not folder.exists():  # the nearest folder that exists must take new entries
+        folder = folder.parent
+    if not folder.is_dir():
+        raise InputError(f"{folder} is a file, not a folder", field=flag)
+    try:  # root passes os.access everywhere: really create (and remove) a file there
+        fd, probe = tempfile.mkstemp(prefix=".planopt-probe.", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"cannot write in {folder} ({exc.strerror or exc})", field=flag) from None
+
+
 def check_output(path: str | Path, force: bool, flag: str, suffix: str) -> Path:
     """Everything about an output target that can be checked before a long run: a file name
     (not empty, not a folder, ending in ``suffix``, not too long), in a folder that exists or
@@ -202,17 +228,7 @@ def check_output(path: str | Path, force: bool, flag: str, suffix: str) -> Path:
     if len(target.name) > MAX_NAME:
         raise InputError(f"the file name has {len(target.name)} characters; at most {MAX_NAME}",
                          field=flag)
-    folder = target.parent
-    while not folder.exists():  # the nearest folder that exists must take new entries
-        folder = folder.parent
-    if not folder.is_dir():
-        raise InputError(f"{folder} is a file, not a folder", field=flag)
-    try:  # root passes os.access everywhere: really create (and remove) a file there
-        fd, probe = tempfile.mkstemp(prefix=".planopt-probe.", dir=folder)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise InputError(f"cannot write in {folder} ({exc.strerror or exc})", field=flag) from None
+    _check_writable(target.parent, flag)
     if target.exists() and not force:
         raise InputError(f"{text} exists; pass --force to overwrite it", field=flag)
     return target

@@ -49,12 +49,10 @@ def main(argv: list[str] | None = None) -> int:
     from planopt.report.runner import run_suite
     from planopt.report.suite import load_suite
     from planopt.report.tables import results_table, timing_table, write_csv
-    from planopt.results import atomic_write_bytes
+    from planopt.results import atomic_write_bytes, check_folder
 
     suite = load_suite(args.suite)   # every input problem surfaces here, before any run
-    out = Path(args.out or Path("reports") / suite.name)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"{out} exists and is not a folder", field="--out")
+    out = check_folder(args.out or Path("reports") / suite.name, "--out")
     started = time.perf_counter()
     load_start = os.getloadavg()[0]
     started_utc = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M")

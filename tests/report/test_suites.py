@@ -223,3 +223,17 @@ def test_training_globs_are_relative_and_bounded(tmp_path, monkeypatch):
     raw["training"] = [{"label": "a", "logs": "*.csv"}]
     with pytest.raises(InputError, match="matches more than 3 files"):
         parse_suite(raw, tmp_path / "suite.yaml")
+
+
+def test_report_and_train_check_their_output_folder_first(tmp_path, capsys):
+    from planopt.cli import main
+    from planopt.scenario import SCENARIO_DIR
+
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    quick = str(SCENARIO_DIR / "suites" / "quick.yaml")
+    for argv in (["report", quick, "--out", "/proc/report"],
+                 ["report", quick, "--out", str(a_file)],
+                 ["train", "att-sched", "--out", "/proc/run", "--quiet"]):
+        assert main(argv) == 2, argv
+        assert "--out" in capsys.readouterr().err
