@@ -13,6 +13,7 @@ actions, which the episode runner uses instead of its go-to-goal controller.
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 from typing import Any, ClassVar, Literal
 
@@ -38,10 +39,13 @@ def load_checkpoint(path: str | Path, algorithm: str) -> dict[str, Any]:
                          field=FIELD)
     torch = require_torch("solver.name")
     try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # torch warns about what it then refuses
+            warnings.simplefilter("ignore")
+            data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many kinds for a bad file
-        raise InputError(f"checkpoint {path} cannot be read ({type(exc).__name__}: {exc})",
-                         field=FIELD) from None
+        # torch's own text runs over many lines and suggests loading unsafely: not shown
+        raise InputError(f"checkpoint {path} cannot be read ({type(exc).__name__}); is it a"
+                         " policy.pt written by `planopt train`?", field=FIELD) from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise InputError(f"checkpoint {path} is not a {FORMAT} file", field=FIELD)
     if data.get("algorithm") != algorithm:

@@ -23,6 +23,7 @@ import io
 import json
 import sys
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -77,13 +78,23 @@ def evaluation_row(learner, eval_env, config) -> dict[str, Any]:
 
 
 def _load_resume(path: Path, torch) -> dict[str, Any]:
-    try:
-        return torch.load(path, weights_only=True)
-    except Exception as exc:  # torch raises many kinds for a truncated or foreign file
-        from planopt.errors import InputError
+    """resume.pt's state, with every key a resume needs; an unreadable, truncated or
+    foreign file is an InputError that says how to start afresh."""
+    from planopt.errors import InputError
 
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            state = torch.load(path, weights_only=True)
+    except Exception as exc:  # torch raises many kinds for a truncated or foreign file
         raise InputError(f"{path} cannot be read ({type(exc).__name__}); the run cannot be"
                          " resumed: pass --force to start afresh", field="--resume") from None
+    needed = ("learner", "iteration", "rows", "updates", "wall_s", "train_s", "cpu_s",
+              "stats", "train_returns")
+    if not isinstance(state, dict) or any(k not in state for k in needed):
+        raise InputError(f"{path} is not a resume checkpoint of `planopt train`; pass --force"
+                         " to start afresh", field="--resume")
+    return state
 
 
 class _Run:
@@ -108,7 +119,14 @@ class _Run:
                                  "train_returns": []}
         if resume:
             state = _load_resume(out / "resume.pt", torch)
-            self.learner.load_training_state(state["learner"])
+            try:
+                self.learner.load_training_state(state["learner"])
+            except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+                from planopt.errors import InputError
+
+                raise InputError(f"{out}/resume.pt does not fit this run's networks"
+                                 f" ({type(exc).__name__}); pass --force to start afresh",
+                                 field="--resume") from None
         self.iteration, self.rows = state["iteration"], state["rows"]
         self.updates, self.train_s = state["updates"], state["train_s"]
         self.wall_before, self.cpu_before = state["wall_s"], state["cpu_s"]

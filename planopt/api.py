@@ -26,7 +26,7 @@ from planopt.budget import Estimate
 from planopt.errors import InputError
 from planopt.progress import NULL_TRACKER, Tracker, track
 from planopt.results import Result
-from planopt.scenario import Scenario, load_scenario, parse_scenario, scenario_dict
+from planopt.scenario import Scenario, load_scenario, parse_scenario
 from planopt.solvers import check_options, solver_info
 
 MODELS = {"uav_search": "planopt.search.episode",
@@ -65,7 +65,8 @@ def load(scenario: ScenarioLike = None, *, overrides: Mapping[str, Any] | None =
         loaded = load_scenario(scenario, overrides=overrides)
         source = source or str(scenario or "default scenario")
     else:
-        raw = scenario_dict(scenario) if not isinstance(scenario, Mapping) else dict(scenario)
+        # python mode: json mode would turn an inf in solver.options into null
+        raw = scenario.model_dump() if not isinstance(scenario, Mapping) else dict(scenario)
         source = source or "<scenario>"
         loaded = parse_scenario(raw, source=source, overrides=overrides)
     problems = _model_problems(loaded)

@@ -149,3 +149,11 @@ def test_animations_of_both_models_have_one_frame_per_step(tmp_path, capsys):
     result = planopt.solve(SMALL, steps=2)  # no frames kept: animate says how to get them
     with pytest.raises(InputError, match="frames=True"):
         planopt.animate(result, tmp_path / "y.gif")
+
+
+def test_non_finite_solver_options_are_named_as_written():
+    with pytest.raises(InputError) as caught:
+        planopt.load({"kind": "uav_search", "solver": {"name": "qp",
+                                                       "options": {"eps": float("inf")}}})
+    (field, message), = caught.value.problems
+    assert field == "solver.options.eps" and "finite" in message and "got inf" in message

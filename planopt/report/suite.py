@@ -21,6 +21,7 @@ from pydantic import (
     ConfigDict,
     Discriminator,
     Field,
+    Strict,
     Tag,
     ValidationError,
     model_validator,
@@ -36,11 +37,12 @@ from planopt.solvers import MODELS, check_options, solver_class, solver_names
 THREAD_OPTIONS = ("workers", "num_workers", "threads")
 MAX_SEEDS = 10_000      # seeds of one suite entry
 MAX_RUNS = 20_000       # runs of one suite (the search report has 480)
-SeedList = Annotated[list[Annotated[int, Field(ge=0)]], Field(min_length=1, max_length=MAX_SEEDS)]
+SeedList = Annotated[list[Annotated[int, Strict(), Field(ge=0)]],
+                     Field(min_length=1, max_length=MAX_SEEDS)]
 # a count (seeds 0..n-1) or a list of seeds; told apart by the input, so an error speaks of
 # the form the user wrote
 Seeds = Annotated[
-    Annotated[Annotated[int, Field(ge=1, le=MAX_SEEDS)], Tag("Count")]
+    Annotated[Annotated[int, Strict(), Field(ge=1, le=MAX_SEEDS)], Tag("Count")]
     | Annotated[SeedList, Tag("List")],
     Discriminator(lambda v: "List" if isinstance(v, list) else "Count")]
 

@@ -182,3 +182,25 @@ def test_a_training_run_too_large_for_memory_is_refused_first(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "the run needs about" in err and "world.robots" in err
     assert not out.exists()
+
+
+def test_foreign_checkpoints_are_one_line_errors(tmp_path, capsys):
+    import torch
+
+    from planopt.cli import main
+
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(bytes(range(256)) * 4)
+    from planopt.scenario import SCENARIO_DIR
+
+    shop = str(SCENARIO_DIR / "jobshop.yaml")
+    assert main(["solve", shop, "--solver", "att-sched", "--quiet", "--set",
+                 f"solver.options.checkpoint={garbage}"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "weights_only" not in err and "cannot be read" in err
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text('{"config": {}, "world": {}}')
+    torch.save({"format": "something else"}, run / "resume.pt")
+    assert main(["train", "att-sched", "--out", str(run), "--resume", "--quiet"]) == 2
+    assert "is not a resume checkpoint" in capsys.readouterr().err

@@ -237,3 +237,14 @@ def test_report_and_train_check_their_output_folder_first(tmp_path, capsys):
                  ["train", "att-sched", "--out", "/proc/run", "--quiet"]):
         assert main(argv) == 2, argv
         assert "--out" in capsys.readouterr().err
+
+
+def test_suite_seeds_are_strict_integers(tmp_path):
+    from planopt.errors import InputError
+    from planopt.report.suite import parse_suite
+
+    raw = {"name": "x", "scenarios": [{"scenario": "uav_search_small"}],
+           "solvers": {"uav_search": ["greedy"]}}
+    for seeds in (True, [1, True], 1.0, 100_000):
+        with pytest.raises(InputError, match="seeds"):
+            parse_suite({**raw, "seeds": seeds}, tmp_path / "suite.yaml")
