@@ -295,3 +295,19 @@ def test_deep_nesting_is_refused_not_a_recursion_error(text, tmp_path, capsys):
     path.write_text(text)
     assert main(["validate", str(path)]) == 2
     assert "the document nests" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("raw", "line"), [
+    ({"kind": "robot_assignment", "world": {"robots": -1}},
+     "world.robots: Input should be greater than or equal to 1 (got -1)"),
+    ({"kind": "robot_assignment", "world": {"robots": float("nan")}},
+     "world.robots: Input should be a valid integer (got nan)"),
+    ({"kind": "uav_search", "world": {"max_turn_deg": 30}},
+     "world.max_turn_deg: must be a multiple of 45 (0, 45, 90, 135, 180), got 30"),
+])
+def test_messages_name_the_field_as_written_once(raw, line, tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"error: {path}: {line}\n"
