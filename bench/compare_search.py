@@ -17,6 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import print_table, run  # noqa: E402
 
 import planopt  # noqa: E402
+from planopt.errors import InputError  # noqa: E402
 from planopt.scenario import DEFAULT_SCENARIO, parse_set_pairs  # noqa: E402
 from planopt.stats import mean_ci  # noqa: E402
 
@@ -45,6 +46,9 @@ def main(argv=None) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="scenario override, e.g. world.map.confirm=0.99")
     args = parser.parse_args(argv or [])
+    for flag, value in (("--jobs", args.jobs), ("--seeds", args.seeds)):
+        if value < 1:
+            raise InputError(f"must be at least 1, got {value}", field=flag)
     overrides = parse_set_pairs(args.set)
     solvers = args.solvers.split(",")
     for solver in solvers:  # every run checked here, before a worker starts

@@ -129,7 +129,13 @@ class Config:
     2-core machine a second thread oversubscribes the cores (measured 10x slower)."""
 
     def __post_init__(self) -> None:
-        problems = []
+        problems = self.problems()
+        if problems:
+            raise ValueError("; ".join(problems))
+
+    def problems(self) -> list[str]:
+        """One message per bad field (a non-finite number only says so)."""
+        problems: list[str] = []
         if self.algorithm not in ("att-sched", "maddpg"):
             problems.append(f"algorithm must be att-sched or maddpg, got {self.algorithm!r}")
         if self.scheduler_loss not in ("paper", "cost", "optimal"):
@@ -153,8 +159,10 @@ class Config:
         if self.action_noise < 0 or self.actor_reg < 0 or self.learning_starts < 0:
             problems.append("action_noise, actor_reg and learning_starts must be >= 0")
         problems += self._limit_problems()
-        if problems:
-            raise ValueError("; ".join(problems))
+        unusable = {f.name for f in fields(self) if isinstance(getattr(self, f.name), float)
+                    and not math.isfinite(getattr(self, f.name))}
+        return [p for p in problems if p.split()[0] not in unusable
+                or "finite" in p]
 
     def _limit_problems(self) -> list[str]:
         """Finite numbers, and sizes a 2-core, few-GB machine can hold (the replay buffer

@@ -33,6 +33,9 @@ def load_checkpoint(path: str | Path, algorithm: str) -> dict[str, Any]:
     path = Path(path)
     if path.is_dir():
         raise InputError(f"checkpoint {path} is a folder; give its policy.pt", field=FIELD)
+    if path.exists() and not path.is_file():
+        raise InputError(f"checkpoint {path} is not a regular file (a device or FIFO)",
+                         field=FIELD)
     if not path.is_file():  # before importing torch: a typo should fail fast
         raise InputError(f"checkpoint {path} not found; train one with `planopt train"
                          f" {algorithm} --out DIR` and pass checkpoint: DIR/policy.pt",

@@ -310,8 +310,9 @@ def build_config(algorithm: str, args: argparse.Namespace):
     data["algorithm"] = algorithm
     try:
         return Config.from_dict(data)
-    except (TypeError, ValueError) as exc:
-        raise InputError(str(exc), source=args.config, field="config") from None
+    except (TypeError, ValueError) as exc:  # Config joins its problems with "; "
+        raise InputError("", source=args.config, problems=[
+            ("config", part) for part in str(exc).split("; ")]) from None
 
 
 def training_estimate(config, world):

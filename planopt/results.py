@@ -229,8 +229,9 @@ def check_output(path: str | Path, force: bool, flag: str, suffix: str) -> Path:
         raise InputError(f"the file name has {len(target.name)} characters; at most {MAX_NAME}",
                          field=flag)
     _check_writable(target.parent, flag)
-    if target.exists() and not force:
-        raise InputError(f"{text} exists; pass --force to overwrite it", field=flag)
+    if os.path.lexists(target) and not force:  # a dangling link is a name taken too
+        what = "is a link to nothing" if not target.exists() else "exists"
+        raise InputError(f"{text} {what}; pass --force to overwrite it", field=flag)
     return target
 
 

@@ -128,3 +128,10 @@ def test_an_output_made_during_the_run_is_not_replaced(tmp_path):
     assert target.read_text() == "theirs" and staged.read_text() == "mine"
     publish(staged, target, force=True, flag="--out")
     assert target.read_text() == "mine" and not staged.exists()
+
+
+def test_a_dangling_link_is_a_taken_output_name(tmp_path, capsys):
+    link = tmp_path / "r.json"
+    link.symlink_to(tmp_path / "nowhere" / "x.json")
+    assert main(["solve", "--quiet", "--steps", "1", "--out", str(link)]) == 2
+    assert "is a link to nothing; pass --force" in capsys.readouterr().err

@@ -13,6 +13,7 @@ import contextlib
 import gzip
 import hashlib
 import json
+import os
 import signal
 import threading
 import zlib
@@ -116,6 +117,11 @@ class RunCache:
         result, trace = self._paths(key)
         return RunRecord(key=key, result=json.loads(result.read_text()),
                          trace=decode_trace(json.loads(gzip.decompress(trace.read_bytes()))))
+
+    def blocked(self, key: str) -> list[Path]:
+        """The run's file names that something else (a folder, a device) occupies: the run
+        could be computed but never stored."""
+        return [p for p in self._paths(key) if os.path.lexists(p) and not p.is_file()]
 
     def load_if_whole(self, key: str) -> RunRecord | None:
         """The stored run, or None where it is missing or damaged (truncated, not JSON, of

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from planopt.errors import InputError
 from planopt.progress import track
 from planopt.report.backends import run_tasks
 from planopt.report.cache import RunCache, RunRecord, run_key
@@ -54,6 +55,10 @@ def run_suite(suite: Suite, out_dir: str | Path, *, backend: str = "local", jobs
             todo[key] = spec.scenario
         else:
             stored[key] = record
+    blocked = [str(p) for key in todo for p in cache.blocked(key)]
+    if blocked:
+        raise InputError(f"{blocked[0]} is not a file (a run is stored there); remove it",
+                         field="--out")
     finished: dict[str, tuple[str | None, float]] = {}     # key -> (error, wall seconds)
     labels = {key: f"{s.scenario_label}/{s.solver_label}/seed {s.seed}"
               for s, key in zip(suite.runs, keys, strict=True)}

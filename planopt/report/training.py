@@ -19,9 +19,18 @@ def _number(text: str | None) -> float:
         return float("nan")
 
 
+MAX_LOG_BYTES = 20 * 2 ** 20  # planopt train writes one row per evaluation: a few KB
+
+
+class LogTooLarge(OSError):
+    """A training log larger than MAX_LOG_BYTES (not one ``planopt train`` wrote)."""
+
+
 def read_log(path: str | Path) -> list[dict[str, float]]:
     """A training log's rows (``planopt train``'s log.csv) as numbers; a blank or non-numeric
-    cell is NaN."""
+    cell is NaN. LogTooLarge past MAX_LOG_BYTES, so a stray huge file cannot fill memory."""
+    if Path(path).stat().st_size > MAX_LOG_BYTES:
+        raise LogTooLarge(f"{path} is larger than {MAX_LOG_BYTES // 2 ** 20} MB")
     with Path(path).open(newline="") as handle:
         return [{k: _number(v) for k, v in row.items() if isinstance(k, str)}
                 for row in csv.DictReader(handle)]

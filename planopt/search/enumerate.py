@@ -62,8 +62,8 @@ class EnumerateSolver:
             raise InputError(
                 f"enumerate: the window at step {window.step} has {total:,} joint plans"
                 f" ({' x '.join(map(str, counts))} paths per UAV), over the limit of"
-                f" max_plans={self.max_plans:,}; use milp, or raise solver.options.max_plans",
-                field="solver.name")
+                f" max_plans={self.max_plans:,}; use milp, or raise max_plans",
+                field="solver.options.max_plans")
 
     def plan(self, window: Window) -> Decision:
         started = time.perf_counter()

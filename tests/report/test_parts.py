@@ -117,3 +117,28 @@ def test_a_damaged_cached_run_counts_as_missing_and_is_run_again(tmp_path):
     strip = [line.split(",")[:6] + line.split(",")[7:] for line in before.splitlines()]
     again = (out / "results.csv").read_text().splitlines()
     assert strip == [line.split(",")[:6] + line.split(",")[7:] for line in again]
+
+
+def test_a_cache_entry_taken_by_a_folder_and_a_huge_log_are_handled(tmp_path, monkeypatch):
+    import yaml
+
+    import planopt.report.training as training
+    from planopt.errors import InputError
+    from planopt.report.cli import main as report_main
+
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    (logs / "a-seed0.csv").write_text("episodes,eval_return\n" + "1,2\n" * 1000)
+    monkeypatch.setattr(training, "MAX_LOG_BYTES", 1000)  # the log is over it: skipped
+    suite = tmp_path / "suite.yaml"
+    suite.write_text(yaml.safe_dump({
+        "name": "tiny", "seeds": 1, "training": [{"label": "a", "logs": "logs/*.csv"}],
+        "scenarios": [{"scenario": "uav_search_small", "overrides": {"steps": 3},
+                       "solvers": ["greedy"]}]}))
+    out = tmp_path / "out"
+    assert report_main([str(suite), "--out", str(out), "--quiet", "--jobs", "1"]) == 0
+    result = next(p for p in (out / "runs").glob("*.json") if ".trace." not in p.name)
+    result.unlink()
+    result.mkdir()
+    with pytest.raises(InputError, match="is not a file"):
+        report_main([str(suite), "--out", str(out), "--quiet", "--jobs", "1"])
