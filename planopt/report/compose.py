@@ -14,7 +14,7 @@ from planopt.report.document import Block, Code, Heading, Paragraph, Table
 from planopt.report.runner import SuiteRun
 from planopt.report.suite import Suite
 from planopt.report.tables import groups, summary_blocks, window_table
-from planopt.report.training import training_curve
+from planopt.report.training import MAX_LOG_BYTES, training_curve, unusable_logs
 from planopt.solvers import solver_info
 
 PACKAGES = ("numpy", "scipy", "ortools", "cvxpy", "clarabel", "osqp", "pydantic", "matplotlib",
@@ -164,6 +164,11 @@ def _training_blocks(suite: Suite, out_dir: Path) -> list[Block]:
     missing = [t.label for t in suite.training if not t.files]
     if missing:
         blocks.append(Paragraph(f"No training logs found for: {', '.join(missing)}."))
+    skipped = [f"`{_relative(f)}`" for t in suite.training for f in unusable_logs(t)]
+    if skipped:
+        blocks.append(Paragraph("Skipped (unreadable, not CSV, over"
+                                f" {MAX_LOG_BYTES // 2 ** 20} MB, or without the columns): "
+                                + ", ".join(skipped)))
     return blocks
 
 

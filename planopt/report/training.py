@@ -55,6 +55,12 @@ def _read(path: str, x: str, y: str | None) -> tuple[str, np.ndarray, np.ndarray
     return column, xs, ys
 
 
+def unusable_logs(logs: TrainingLogs) -> list[str]:
+    """The matched files that give no curve: unreadable, not CSV, over MAX_LOG_BYTES, or
+    without the x and y columns (the report says so rather than skip them silently)."""
+    return [f for f in logs.files if _read(f, logs.x, logs.y) is None]
+
+
 def training_curve(logs: TrainingLogs) -> tuple[str, str, str, np.ndarray, np.ndarray] | None:
     """(label, x name, y name, x, seeds x points) on the x values all logs share (the
     shortest log's, interpolated onto where they differ), or None without readable logs."""

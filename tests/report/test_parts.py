@@ -137,6 +137,7 @@ def test_a_cache_entry_taken_by_a_folder_and_a_huge_log_are_handled(tmp_path, mo
                        "solvers": ["greedy"]}]}))
     out = tmp_path / "out"
     assert report_main([str(suite), "--out", str(out), "--quiet", "--jobs", "1"]) == 0
+    assert "Skipped (unreadable, not CSV" in (out / "report.md").read_text()
     result = next(p for p in (out / "runs").glob("*.json") if ".trace." not in p.name)
     result.unlink()
     result.mkdir()
