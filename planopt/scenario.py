@@ -432,16 +432,39 @@ def pydantic_problems(exc: ValidationError, reference: str = "the scenario refer
             message = f"unknown key (check the spelling; see {reference} in README)"
         elif "input" in err and err["type"] not in ("missing",) and not isinstance(
                 err["input"], dict | list) and "got " not in message:
-            message += f" (got {err['input']!r})"
+            message += f" (got {err['input']!r})" + _yaml_number_hint(err["input"])
         path = _field_path(loc)
         # A union reports one error per member; keep the first, most specific one.
         problems.setdefault(path, message)
     # ... and where one member's error is inside the value (prior[3][4]), the others' errors
     # on the whole value ("should be 'calibrated'") only mislead
-    return [(path, message) for path, message in problems.items()
-            if not any(other != path and (other.startswith(path + ".")
-                                          or other.startswith(path + "["))
-                       for other in problems)]
+    inner = {prefix for path in problems for prefix in _proper_prefixes(path)}
+    kept = [(path, message) for path, message in problems.items() if path not in inner]
+    if len(kept) > MAX_PROBLEMS:  # one mistake repeated 10,000 times is one mistake
+        rest = len(kept) - MAX_PROBLEMS
+        kept = kept[:MAX_PROBLEMS] + [(None, f"... and {rest:,} more problems like these")]
+    return kept
+
+
+MAX_PROBLEMS = 20  # problems listed at most; the rest are counted
+
+
+def _proper_prefixes(path: str) -> list[str]:
+    """``a.b[3][4]`` -> ``a``, ``a.b``, ``a.b[3]``: the fields that contain it."""
+    return [path[:i] for i, c in enumerate(path) if c in ".[" and i > 0]
+
+
+def _yaml_number_hint(value: Any) -> str:
+    """YAML 1.1 reads ``1e-05`` (no dot) as text: say how to write the number."""
+    if isinstance(value, str):
+        try:
+            number = float(value)
+        except ValueError:
+            return ""
+        if math.isfinite(number) and "e" in value.lower() and "." not in value:
+            mantissa, _, exponent = value.lower().partition("e")
+            return f"; YAML reads it as text: write {mantissa}.0e{exponent}"
+    return ""
 
 
 def _set_dotted(raw: dict, dotted: str, value: Any) -> None:
@@ -510,7 +533,12 @@ def load_scenario(path: str | Path | None = None,
     return parse_scenario(read_yaml(path), source=str(path), overrides=overrides)
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
+# libyaml's parser where PyYAML was built with it (about 10x faster on a 10 MB file; the
+# constructor, and so the duplicate-key check, is the same Python code either way)
+_SafeBase = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _UniqueKeyLoader(_SafeBase):
     """yaml's safe loader, but a key given twice in one mapping is an error: silently keeping
     the last one would run something else than the file seems to say."""
 

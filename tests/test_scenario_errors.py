@@ -294,7 +294,9 @@ def test_deep_nesting_is_refused_not_a_recursion_error(text, tmp_path, capsys):
     path = tmp_path / "deep.yaml"
     path.write_text(text)
     assert main(["validate", str(path)]) == 2
-    assert "the document nests" in capsys.readouterr().err
+    err = capsys.readouterr().err  # libyaml's parser says it itself, else ours does
+    assert "the document nests" in err or "exceeded maximum nesting depth" in err, err
+    assert err.count("\n") == 1
 
 
 @pytest.mark.parametrize(("raw", "line"), [
@@ -311,3 +313,14 @@ def test_messages_name_the_field_as_written_once(raw, line, tmp_path, capsys):
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err
     assert err == f"error: {path}: {line}\n"
+
+
+def test_a_mistake_repeated_across_a_large_map_is_listed_once_and_counted(tmp_path, capsys):
+    rows = [["1e-05"] * 60 for _ in range(50)]  # YAML 1.1 reads 1e-05 (no dot) as text
+    path = tmp_path / "prior.yaml"
+    path.write_text("kind: uav_search\nworld:\n  grid: [60, 50]\n  map:\n    prior: "
+                    + str(rows).replace("'", "") + "\n")
+    assert main(["validate", str(path)]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 21 and lines[-1].endswith("... and 2,980 more problems like these")
+    assert "write 1.0e-05" in lines[0]
