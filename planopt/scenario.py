@@ -497,7 +497,8 @@ def parse_set_pairs(items: list[str]) -> dict[str, Any]:
             raise InputError(f"{key.strip()}: {exc}", field="--set") from None
         except yaml.YAMLError as exc:
             why = getattr(exc, "problem", None)
-            raise InputError(f"{item!r}: the value is not valid YAML"
+            shown = item if len(item) <= 80 else item[:60] + f"... ({len(item):,} characters)"
+            raise InputError(f"{shown!r}: the value is not valid YAML"
                              + (f" ({why})" if why else ""), field="--set") from None
     return out
 

@@ -324,3 +324,10 @@ def test_a_mistake_repeated_across_a_large_map_is_listed_once_and_counted(tmp_pa
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 21 and lines[-1].endswith("... and 2,980 more problems like these")
     assert "write 1.0e-05" in lines[0]
+
+
+def test_a_long_bad_set_value_is_not_echoed_whole(capsys):
+    value = "[" * 20000 + "]" * 20000
+    assert main(["solve", "--quiet", "--set", f"world.map.prior={value}"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and len(err) < 300 and "40,016 characters" in err
