@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import statistics
-import sys
 import time
 from collections.abc import Callable
 
@@ -21,19 +20,11 @@ def median_time(fn: Callable[[], object], repeats: int, warmup: int = 1) -> floa
 
 
 def run(main: Callable[..., object], *args: object) -> int:
-    """Run a benchmark's ``main``: bad input is one ``error: ...`` line and exit 2, as in
-    every planopt command; Ctrl-C is exit 130."""
-    from planopt.errors import InputError
+    """Run a benchmark's ``main`` under every planopt command's contract: bad input is one
+    ``error: ...`` line and exit 2, Ctrl-C exit 130."""
+    from planopt.cli import exit_code
 
-    try:
-        main(*args)
-    except InputError as exc:
-        print(exc.format(), file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
-    return 0
+    return exit_code(lambda: main(*args))
 
 
 def print_table(title: str, header: list[str], rows: list[list[str]]) -> None:

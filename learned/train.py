@@ -319,11 +319,12 @@ def training_estimate(config, world):
     """Peak memory of a training run (``planopt.budget.Estimate``; its time is not limited:
     training is long by design): the replay buffer, the batched envs, and every robot's
     actor and critic with Adam state and targets (float32)."""
+    from planopt.assign.env import ObsLayout
     from planopt.assign.instances import machine_count, needing_count
     from planopt.budget import Estimate
 
     n, m = world.robot_count, machine_count(world)
-    obs_dim = 4 + 4 * m + 2 * (n - 1)
+    obs_dim = ObsLayout(n, m).dim
     transition = 2 * n * obs_dim + 3 * n + 1
     buffer = 4.0 * transition * config.buffer_size
     envs = 8.0 * 12 * (n * (n + m)) * max(config.n_envs, config.eval_episodes)

@@ -17,7 +17,7 @@ is a module (``MODELS``) that provides ``MODEL``, ``STEPS_FIELD``,
 from __future__ import annotations
 
 import importlib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -53,48 +53,55 @@ def _model_problems(scenario: Scenario) -> list[tuple[str | None, str]]:
     return list(model_module(scenario.kind).check_scenario(scenario, category)) + problems
 
 
-def load(scenario: ScenarioLike = None, *, overrides: Mapping[str, Any] | None = None,
+Overrides = Mapping[str, Any] | Callable[[str | None], Mapping[str, Any]] | None
+
+
+def _schema_checked(scenario: ScenarioLike, overrides: Overrides,
+                    source: str | None) -> tuple[Scenario, str]:
+    """The scenario through the schema alone, and the name its errors give."""
+    if isinstance(scenario, str | Path) or scenario is None:
+        return (load_scenario(scenario, overrides=overrides),
+                source or str(scenario or "default scenario"))
+    # python mode: json mode would turn an inf in solver.options into null
+    raw = scenario.model_dump() if not isinstance(scenario, Mapping) else dict(scenario)
+    source = source or "<scenario>"
+    return parse_scenario(raw, source=source, overrides=overrides), source
+
+
+def load(scenario: ScenarioLike = None, *, overrides: Overrides = None,
          source: str | None = None) -> Scenario:
     """A scenario checked by the schema, then by its model (e.g. trapped UAV starts), then
     by its solver (name and options); raises one InputError listing every problem.
 
     ``scenario``: a YAML path, a mapping as read from YAML, a Scenario, or None (the
-    packaged default). ``overrides``: dotted fields, e.g. ``{"solver.name": "milp"}``.
+    packaged default). ``overrides``: dotted fields, e.g. ``{"solver.name": "milp"}``, or
+    a function of the scenario's kind giving them (for fields whose path depends on it).
     """
-    if isinstance(scenario, str | Path) or scenario is None:
-        loaded = load_scenario(scenario, overrides=overrides)
-        source = source or str(scenario or "default scenario")
-    else:
-        # python mode: json mode would turn an inf in solver.options into null
-        raw = scenario.model_dump() if not isinstance(scenario, Mapping) else dict(scenario)
-        source = source or "<scenario>"
-        loaded = parse_scenario(raw, source=source, overrides=overrides)
+    loaded, source = _schema_checked(scenario, overrides, source)
     problems = _model_problems(loaded)
     if problems:
         raise InputError("", source=source, problems=problems)
     return loaded
 
 
-def _overrides(model: str, solver: str | None, seed: int | None, steps: int | None,
+def steps_field(kind: str | None) -> str | None:
+    """The dotted field of ``kind``'s episode length (None for an unknown kind: the schema
+    then reports the kind)."""
+    return model_module(kind).STEPS_FIELD if isinstance(kind, str) and kind in MODELS else None
+
+
+def _overrides(kind: str | None, solver: str | None, seed: int | None, steps: int | None,
                options: Mapping[str, Any] | None) -> dict[str, Any]:
     out: dict[str, Any] = {}
     if solver is not None:
         out["solver.name"] = solver
     if seed is not None:
         out["seed"] = seed
-    if steps is not None:
-        out[model_module(model).STEPS_FIELD] = steps
+    if steps is not None and steps_field(kind) is not None:
+        out[steps_field(kind)] = steps
     if options is not None:
         out["solver.options"] = dict(options)
     return out
-
-
-def _model_of(scenario: ScenarioLike) -> str | None:
-    if isinstance(scenario, Mapping):
-        return scenario.get("kind")
-    if isinstance(scenario, str | Path) or scenario is None:
-        return None
-    return scenario.kind
 
 
 def solve(scenario: ScenarioLike = None, *, solver: str | None = None, seed: int | None = None,
@@ -108,11 +115,8 @@ def solve(scenario: ScenarioLike = None, *, solver: str | None = None, seed: int
     ``frames``: keep every step's map in ``result.trace`` for ``animate``.
     Bad input raises InputError; nothing is run before every check has passed.
     """
-    if solver is seed is steps is options is None:
-        loaded = load(scenario)
-    else:
-        model = _model_of(scenario) or load(scenario).kind
-        loaded = load(scenario, overrides=_overrides(model, solver, seed, steps, options))
+    loaded = load(scenario, overrides=lambda kind: _overrides(kind, solver, seed, steps,
+                                                               options))
     module = model_module(loaded.kind)
     built = module.make_scenario_solver(loaded)
     if isinstance(progress, Tracker):
@@ -135,10 +139,7 @@ def check_first_decision(scenario: Scenario, solver) -> None:
 def estimate(scenario: ScenarioLike = None) -> Estimate:
     """What a run of ``scenario`` will need: peak memory (bytes) and typical time (seconds)
     from its sizes (``planopt.budget``); ``load`` refuses runs that exceed what is free."""
-    if isinstance(scenario, Mapping):
-        loaded = parse_scenario(dict(scenario))
-    else:
-        loaded = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    loaded, _ = _schema_checked(scenario, None, None)
     category = solver_info(loaded.solver.name, loaded.kind).category
     return model_module(loaded.kind).estimate(loaded, category)
 

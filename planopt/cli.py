@@ -16,8 +16,6 @@ from pathlib import Path
 from planopt import __version__
 from planopt.errors import InputError
 
-MODEL_NAMES = ("uav_search", "robot_assignment")
-
 TRAINER_GROUP = "planopt.trainers"
 BENCH_DIR = Path(__file__).resolve().parent.parent / "bench"
 
@@ -25,7 +23,7 @@ BENCH_DIR = Path(__file__).resolve().parent.parent / "bench"
 def _overrides(args: argparse.Namespace):
     """CLI flags override the file; ``--steps`` means each model's own episode length."""
 
-    from planopt.api import model_module
+    from planopt.api import steps_field
     from planopt.scenario import parse_set_pairs
 
     pairs = parse_set_pairs(getattr(args, "set", None) or [])
@@ -38,8 +36,8 @@ def _overrides(args: argparse.Namespace):
             out["seed"] = args.seed
         if args.time_limit is not None:
             out["solver.time_limit"] = args.time_limit
-        if args.steps is not None and kind in MODEL_NAMES:
-            out[model_module(kind).STEPS_FIELD] = args.steps
+        if args.steps is not None and steps_field(kind) is not None:
+            out[steps_field(kind)] = args.steps
         return out
 
     return for_kind
@@ -99,10 +97,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
 def _load(path: str | None, overrides=None):
     """``planopt.load`` of a CLI path (None: the packaged default), overrides by kind."""
     from planopt import api
-    from planopt.scenario import load_scenario
 
-    schema_only = load_scenario(path, overrides=overrides)  # the kind decides --steps
-    return api.load(schema_only, source=path or "default scenario")
+    return api.load(path, overrides=overrides, source=path or "default scenario")
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -275,8 +271,14 @@ def main(argv: list[str] | None = None) -> int:
         if not hasattr(args, "rest"):
             parser.error(f"unrecognized arguments: {' '.join(extra)}")
         args.rest = extra + list(args.rest)
+    return exit_code(lambda: args.func(args))
+
+
+def exit_code(call) -> int:
+    """Run ``call()`` under the command-line contract: bad input is its ``error:`` lines
+    and 2 (no traceback), SIGTERM 143, Ctrl-C 130, else what it returns (None: 0)."""
     try:
-        return args.func(args)
+        return int(call() or 0)
     except InputError as exc:
         print(exc.format(), file=sys.stderr)
         return 2

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from planopt import budget
+from planopt.assign.env import ObsLayout
 from planopt.assign.instances import machine_count, needing_count
 from planopt.assign.problem import decision_steps
 from planopt.budget import Estimate
@@ -26,7 +27,7 @@ def estimate(scenario: RobotAssignmentScenario, category: str = "heuristic") -> 
     tasks = needing_count(world)
     rounds = len(decision_steps(steps, scenario.solver.reassign_every))
     pairs = n * (n + m)                                   # robot-robot and robot-machine
-    state = b * (pairs * 8.0 * 12 + n * (4 + 4 * m + 2 * n) * 8.0)   # geometry, obs
+    state = b * (pairs * 8.0 * 12 + n * ObsLayout(n, m).dim * 8.0)   # geometry, obs
     kept = b * (steps + 1) * n * 2 * 8.0 + b * steps * 8.0           # trajectory, rewards
     decisions = b * rounds * (400.0 + n * 16.0) + n * tasks * 8.0 * 4
     step_s = b * pairs * SECONDS_PER_PAIR_STEP + SECONDS_PER_STEP

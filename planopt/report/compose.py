@@ -14,7 +14,7 @@ from planopt.report.document import Block, Code, Heading, Paragraph, Table
 from planopt.report.runner import SuiteRun
 from planopt.report.suite import Suite
 from planopt.report.tables import groups, summary_blocks, window_table
-from planopt.report.training import MAX_LOG_BYTES, training_curve, unusable_logs
+from planopt.report.training import MAX_LOG_BYTES, read_curves
 from planopt.solvers import solver_info
 
 PACKAGES = ("numpy", "scipy", "ortools", "cvxpy", "clarabel", "osqp", "pydantic", "matplotlib",
@@ -152,7 +152,8 @@ def _training_blocks(suite: Suite, out_dir: Path) -> list[Block]:
     if not suite.training:
         return []
     blocks: list[Block] = [Heading(2, "Training")]
-    curves = [c for c in (training_curve(t) for t in suite.training) if c is not None]
+    read = [read_curves(t) for t in suite.training]
+    curves = [curve for curve, _ in read if curve is not None]
     fig = figures.training_curves(curves, out_dir, "training.png")
     if fig is not None:
         blocks.append(fig)
@@ -164,7 +165,7 @@ def _training_blocks(suite: Suite, out_dir: Path) -> list[Block]:
     missing = [t.label for t in suite.training if not t.files]
     if missing:
         blocks.append(Paragraph(f"No training logs found for: {', '.join(missing)}."))
-    skipped = [f"`{_relative(f)}`" for t in suite.training for f in unusable_logs(t)]
+    skipped = [f"`{_relative(f)}`" for _, files in read for f in files]
     if skipped:
         blocks.append(Paragraph("Skipped (unreadable, not CSV, over"
                                 f" {MAX_LOG_BYTES // 2 ** 20} MB, or without the columns): "

@@ -55,19 +55,26 @@ def _read(path: str, x: str, y: str | None) -> tuple[str, np.ndarray, np.ndarray
     return column, xs, ys
 
 
-def unusable_logs(logs: TrainingLogs) -> list[str]:
-    """The matched files that give no curve: unreadable, not CSV, over MAX_LOG_BYTES, or
-    without the x and y columns (the report says so rather than skip them silently)."""
-    return [f for f in logs.files if _read(f, logs.x, logs.y) is None]
+def read_curves(logs: TrainingLogs
+                ) -> tuple[tuple[str, str, str, np.ndarray, np.ndarray] | None, list[str]]:
+    """``training_curve``'s curve, and the matched files that give none (unreadable, not
+    CSV, over MAX_LOG_BYTES, or without the x and y columns), each file read once."""
+    read, skipped = [], []
+    for f in logs.files:
+        got = _read(f, logs.x, logs.y)
+        if got is None:
+            skipped.append(f)
+        else:
+            read.append(got)
+    if not read:
+        return None, skipped
+    y_name = read[0][0]
+    x = min((r[1] for r in read), key=len)
+    runs = np.array([np.interp(x, r[1], r[2]) for r in read])
+    return (logs.label, logs.x, y_name, x, runs), skipped
 
 
 def training_curve(logs: TrainingLogs) -> tuple[str, str, str, np.ndarray, np.ndarray] | None:
     """(label, x name, y name, x, seeds x points) on the x values all logs share (the
     shortest log's, interpolated onto where they differ), or None without readable logs."""
-    read = [r for r in (_read(f, logs.x, logs.y) for f in logs.files) if r is not None]
-    if not read:
-        return None
-    y_name = read[0][0]
-    x = min((r[1] for r in read), key=len)
-    runs = np.array([np.interp(x, r[1], r[2]) for r in read])
-    return logs.label, logs.x, y_name, x, runs
+    return read_curves(logs)[0]

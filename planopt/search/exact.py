@@ -93,6 +93,8 @@ class MilpSolver:
         self.workers = int(workers) or min(8, os.cpu_count() or 1)
         self.seed = int(seed)
         self.hint = hint
+        # built once: it plans every window before CP-SAT does
+        self._hint_solver = make_solver(hint, model="uav_search") if hint else None
         self.optimality_tol = float(optimality_tol)
         self.lp_fixing = lp_fixing
         self.log = bool(log)
@@ -120,9 +122,8 @@ class MilpSolver:
 
     def _incumbent(self, window: Window, model: WindowModel, started: float) -> tuple:
         """The hint solver's plan (or any feasible one), polished if time allows."""
-        if self.hint:
-            greedy = make_solver(self.hint, model="uav_search")
-            incumbent = model.lift(window.choice_of(greedy.plan(window).plan))
+        if self._hint_solver is not None:
+            incumbent = model.lift(window.choice_of(self._hint_solver.plan(window).plan))
         else:
             incumbent = model.lift(_any_plan(window))
         if time.perf_counter() - started < 0.5 * self.time_limit:  # else no time to spare
