@@ -261,10 +261,10 @@ def group_model(uav_of: np.ndarray, conflicts, cover, gain_int: np.ndarray,
     ``hint_y`` and the cells it covers.
 
     The one place that writes the raw proto: on the default scenario at H = 5 (10 windows,
-    median 864 paths x 242 cells) this builds in 4.3 ms, the same model through the named
-    cp_model API (``group_model_named``) in 24.4 ms, 5.7x, against a median ``milp``
+    median 864 paths x 242 cells) this builds in 4.5 ms, the same model through the named
+    cp_model API (``group_model_named``) in 23.9 ms, 5.4x, against a median ``milp``
     decision of about 42 ms; both reach the same proven optimum on every window
-    (``planopt bench cpsat_builder``, 2026-12-16, load 0.7)."""
+    (``planopt bench cpsat_builder``, 2026-12-16, load 0.6)."""
     cp = cp_model.CpModel()
     proto = cp.proto
     n_y, n_z = len(uav_of), len(value_int)
