@@ -272,6 +272,8 @@ class UavSearchScenario(_Spec):
 # ---------------------------------------------------------- robot_assignment (docs/design.md §4)
 
 ARENA = 1.0  # the arena is [-ARENA, ARENA]^2
+ROBOT_RADIUS = 0.15    # MPE agent size (arena units)
+MACHINE_RADIUS = 0.05  # MPE landmark size
 
 
 def _in_arena(point: tuple[float, float]) -> tuple[float, float]:
@@ -291,7 +293,11 @@ class MachineSpec(_Spec):
 
 
 class MachineLayoutSpec(_Spec):
-    """Machines generated per episode: on a rows x cols grid, or ``count`` at random."""
+    """Machines generated per episode: on a rows x cols grid, or ``count`` at random.
+
+    A ``rows`` grid is spread over the arena unless ``aisle`` (the clear width between
+    neighbouring machine rows, arena units) or ``spacing`` (the centre distance of machines
+    along a row) fix its pitch; a fixed-pitch grid is centred on the arena."""
 
     layout: Literal["rows", "random"] = "rows"
     rows: Int = Field(2, ge=1, le=100)
@@ -299,6 +305,10 @@ class MachineLayoutSpec(_Spec):
     count: Int | None = Field(None, ge=1, le=10_000,
                               description="machines for layout random (default rows*cols)")
     needing: Int = Field(3, ge=0, description="m_Y, machines that need material")
+    aisle: Real | None = Field(None, ge=0.0, le=2 * ARENA,
+                               description="clear width between machine rows (arena units)")
+    spacing: Real | None = Field(None, ge=2 * MACHINE_RADIUS, le=2 * ARENA,
+                                 description="centre distance of machines along a row")
 
     @property
     def machine_count(self) -> int:
@@ -306,12 +316,64 @@ class MachineLayoutSpec(_Spec):
             return self.count
         return self.rows * self.cols
 
+    @property
+    def pitch(self) -> tuple[float, float]:
+        """(along a row, between rows): centre distances of a ``rows`` grid."""
+        dx = self.spacing if self.spacing is not None else 2 * ARENA / self.cols
+        dy = self.aisle + 2 * MACHINE_RADIUS if self.aisle is not None else 2 * ARENA / self.rows
+        return dx, dy
+
     @model_validator(mode="after")
     def _needing_fits(self) -> MachineLayoutSpec:
+        problems = []
         if self.needing > self.machine_count:
-            raise _FieldErrors([(("needing",), f"{self.needing} needing machines but only"
-                                 f" {self.machine_count} machines")])
+            problems.append((("needing",), f"{self.needing} needing machines but only"
+                             f" {self.machine_count} machines"))
+        dx, dy = self.pitch
+        for name, count, step in (("spacing", self.cols, dx), ("aisle", self.rows, dy)):
+            if (count - 1) * step / 2 > ARENA + 1e-12:
+                problems.append(((name,), f"{count} machines at a pitch of {step:g} span"
+                                 f" {(count - 1) * step:g}, wider than the arena (2)"))
+        if problems:
+            raise _FieldErrors(problems)
         return self
+
+
+class RectSpec(_Spec):
+    """A rectangular obstacle (a wall, a rack): ``rect: [x_min, y_min, x_max, y_max]``."""
+
+    rect: tuple[Real, Real, Real, Real]
+
+    @field_validator("rect")
+    @classmethod
+    def _ordered(cls, value):
+        x0, y0, x1, y1 = value
+        if not (x0 < x1 and y0 < y1):
+            raise ValueError("needs x_min < x_max and y_min < y_max")
+        if not all(abs(v) <= 2 * ARENA for v in value):
+            raise ValueError("corners must lie in [-2, 2]^2")
+        return value
+
+
+class DiscSpec(_Spec):
+    """A round obstacle (a pillar): ``disc: [x, y]`` and its ``radius`` (arena units)."""
+
+    disc: tuple[Real, Real]
+    radius: Real = Field(0.1, gt=0.0, le=2 * ARENA)
+
+    @field_validator("disc")
+    @classmethod
+    def _inside(cls, value):
+        if not all(abs(v) <= 2 * ARENA for v in value):
+            raise ValueError("the centre must lie in [-2, 2]^2")
+        return value
+
+
+Obstacle = Annotated[
+    Annotated[RectSpec, Tag("rect")] | Annotated[DiscSpec, Tag("disc")],
+    Discriminator(lambda v: "disc" if isinstance(v, dict) and "disc" in v
+                  or isinstance(v, DiscSpec) else "rect"),
+]
 
 
 class AssignWorldSpec(_Spec):
@@ -326,6 +388,20 @@ class AssignWorldSpec(_Spec):
     reward: Literal["spread", "paper"] = "spread"
     priority_weight: NonNegative = Field(0.0, description="kappa: distance x (1 + kappa p_j)")
     machines_collide: Bool = True
+    obstacles: list[Obstacle] = Field(
+        default_factory=list, max_length=1000,
+        description="walls and pillars: they push robots like machines and cost a penalty")
+    starts: Literal["uniform", "clear"] = Field(
+        "uniform", description="random robot starts: uniform on the arena (MPE), or clear of"
+                               " machines, obstacles and each other")
+    cost: Literal["euclid", "path"] = Field(
+        "euclid", description="travel distance in the assignment costs: straight lines, or"
+                              " shortest paths around machines and obstacles")
+    grid: Real = Field(0.05, ge=0.01, le=0.2,
+                       description="resolution of the path grid (arena units)")
+    serve: Literal["once", "sequence"] = Field(
+        "once", description="once: each robot serves one task (the paper); sequence: robots"
+                            " serve every task in turn, by routes")
 
     @field_validator("robots")
     @classmethod
@@ -362,9 +438,10 @@ class AssignWorldSpec(_Spec):
 class AssignSolverSpec(_Spec):
     name: str = "hungarian"
     reassign_every: Int = Field(0, ge=0, description="steps between assignments; 0 = once at t=0")
-    controller: Literal["direct", "avoid"] = Field(
-        "direct", description="how non-learned assigners drive robots: straight to the goal,"
-                              " or steering around other machines and robots")
+    controller: Literal["direct", "avoid", "path"] = Field(
+        "direct", description="how non-learned assigners drive robots: straight to the goal;"
+                              " steering around other machines and robots; or along the"
+                              " shortest path with reciprocal velocity obstacles")
     time_limit: Real = Field(10.0, gt=0.0, le=1e6, description="seconds per decision")
     options: dict[str, Any] = Field(default_factory=dict)
 

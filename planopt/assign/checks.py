@@ -47,7 +47,48 @@ def estimate(scenario: RobotAssignmentScenario, category: str = "heuristic") -> 
                     f" {b * rounds:,} assignments")
 
 
+def floor_problems(world) -> list[tuple[str, str]]:
+    """(field, problem) for needing machines no robot can reach at all (walled off by
+    obstacles: through machines' contact zones is allowed, through an obstacle is not) and
+    for robots that start inside an obstacle. Machines of a ``random`` layout move every
+    episode and are not checked; of a ``rows`` layout every machine is (any may need)."""
+    import numpy as np
+
+    from planopt.assign.floor import Floor
+    from planopt.assign.instances import grid_positions
+    from planopt.assign.pathgrid import PathGrid
+    from planopt.scenario import ROBOT_RADIUS, MachineLayoutSpec
+
+    floor = Floor.of(world)
+    if not floor.count:
+        return []
+    spec = world.machines
+    problems = []
+    starts = None
+    if not isinstance(world.robots, int):
+        starts = np.array(world.robots, dtype=float)
+        inside = floor.clearance(starts[:, 0], starts[:, 1]) < ROBOT_RADIUS
+        problems += [(f"world.robots[{i}]", f"robot {i} at {starts[i].tolist()} starts inside"
+                      " an obstacle") for i in np.flatnonzero(inside)]
+    if isinstance(spec, MachineLayoutSpec):
+        if spec.layout != "rows":
+            return problems
+        positions, checked = grid_positions(spec.rows, spec.cols, spec.pitch), None
+        where = "world.machines"
+    else:
+        positions = np.array([m.pos for m in spec], dtype=float)
+        checked = [m.needs for m in spec]
+        where = "world.machines[{}]"
+    reach = PathGrid.build(floor, positions, world.grid).reachable(starts)
+    for j in np.flatnonzero(~reach):
+        if checked is None or checked[j]:
+            problems.append((where.format(j), f"machine {j} at {np.round(positions[j], 3).tolist()}"
+                             " cannot be reached by any robot: obstacles wall it off"))
+    return problems
+
+
 def check_scenario(scenario: RobotAssignmentScenario, category: str = "heuristic"
                    ) -> list[tuple[str, str]]:
-    """(field, problem) for a run that would not fit in memory or in the time allowed."""
-    return budget.problems(estimate(scenario, category))
+    """(field, problem) for a floor with unreachable needing machines, and for a run that
+    would not fit in memory or in the time allowed."""
+    return floor_problems(scenario.world) + budget.problems(estimate(scenario, category))

@@ -13,6 +13,15 @@ import math
 import numpy as np
 
 UNSERVED_DISTANCE = 2.0 * math.sqrt(2.0)  # D, the arena's diagonal
+# A travel distance no path achieves (a robot walled off from a task) counts this much, so
+# that every cost stays finite and such a pair is never worth taking.
+UNREACHABLE_DISTANCE = 10.0 * UNSERVED_DISTANCE
+
+
+def finite_travel(travel: np.ndarray) -> np.ndarray:
+    """Travel distances with inf (no path) replaced by UNREACHABLE_DISTANCE."""
+    travel = np.asarray(travel, dtype=float)
+    return np.where(np.isfinite(travel), travel, UNREACHABLE_DISTANCE)
 
 
 def task_indices(needs: np.ndarray) -> np.ndarray:
@@ -21,13 +30,18 @@ def task_indices(needs: np.ndarray) -> np.ndarray:
 
 
 def cost_matrix(robot_pos: np.ndarray, machine_pos: np.ndarray, needs: np.ndarray,
-                priority: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                priority: np.ndarray, travel: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
     """C (n, m_Y) with C_ij = p_j * d_ij over the needing machines, and their indices (m_Y,).
 
-    robot_pos (n, 2), machine_pos (m, 2), needs (m,) bool, priority (m,).
+    robot_pos (n, 2), machine_pos (m, 2), needs (m,) bool, priority (m,). d_ij is the
+    straight line, or ``travel`` (n, m) where given (path lengths, ``world.cost: path``).
     """
     tasks = task_indices(needs)
     robot_pos = np.asarray(robot_pos, dtype=float)
+    if travel is not None:
+        dist = finite_travel(travel)[:, tasks]
+        return np.asarray(priority, dtype=float)[tasks][None, :] * dist, tasks
     target = np.asarray(machine_pos, dtype=float)[tasks]
     dist = np.hypot(robot_pos[:, 0, None] - target[None, :, 0],
                     robot_pos[:, 1, None] - target[None, :, 1])
@@ -40,23 +54,26 @@ def unserved_costs(needs: np.ndarray, priority: np.ndarray) -> np.ndarray:
 
 
 def assignment_cost(robot_pos: np.ndarray, machine_pos: np.ndarray, needs: np.ndarray,
-                    priority: np.ndarray, assignment) -> float:
+                    priority: np.ndarray, assignment, travel: np.ndarray | None = None
+                    ) -> float:
     """The cost of one assignment: sum of p_j d_ij over served tasks + p_j D over the rest.
 
     ``assignment`` (n,) holds a machine index per robot or -1. A task named by several
     robots (as a per-robot argmax can give) counts once, served by the nearest of them;
     a robot sent to a machine that needs nothing adds nothing. Use ``is_valid`` to reject
-    such assignments where they matter.
+    such assignments where they matter. ``travel`` (n, m) as in ``cost_matrix``.
     """
-    return float(batch_assignment_cost(np.asarray(robot_pos)[None], np.asarray(machine_pos)[None],
-                                       np.asarray(needs)[None], np.asarray(priority)[None],
-                                       np.asarray(assignment)[None])[0])
+    return float(batch_assignment_cost(
+        np.asarray(robot_pos)[None], np.asarray(machine_pos)[None], np.asarray(needs)[None],
+        np.asarray(priority)[None], np.asarray(assignment)[None],
+        None if travel is None else np.asarray(travel)[None])[0])
 
 
 def batch_assignment_cost(robot_pos: np.ndarray, machine_pos: np.ndarray, needs: np.ndarray,
-                          priority: np.ndarray, assignment: np.ndarray) -> np.ndarray:
+                          priority: np.ndarray, assignment: np.ndarray,
+                          travel: np.ndarray | None = None) -> np.ndarray:
     """``assignment_cost`` for B instances at once: shapes (B, n, 2), (B, m, 2), (B, m),
-    (B, m), (B, n); returns (B,)."""
+    (B, m), (B, n), travel (B, n, m) or None; returns (B,)."""
     robot_pos = np.asarray(robot_pos, dtype=float)
     machine_pos = np.asarray(machine_pos, dtype=float)
     needs = np.asarray(needs, dtype=bool)
@@ -65,8 +82,12 @@ def batch_assignment_cost(robot_pos: np.ndarray, machine_pos: np.ndarray, needs:
     b, m = machine_pos.shape[:2]
     # Only the chosen pairs' distances: O(B n), not O(B n m).
     episode = np.broadcast_to(np.arange(b)[:, None], assignment.shape)
-    target = machine_pos[episode, np.maximum(assignment, 0)]                   # (B, n, 2)
-    dist = np.sqrt(np.sum((robot_pos - target) ** 2, axis=-1))
+    if travel is not None:
+        robots = np.broadcast_to(np.arange(assignment.shape[1]), assignment.shape)
+        dist = finite_travel(travel)[episode, robots, np.maximum(assignment, 0)]
+    else:
+        target = machine_pos[episode, np.maximum(assignment, 0)]               # (B, n, 2)
+        dist = np.sqrt(np.sum((robot_pos - target) ** 2, axis=-1))
     chosen = assignment >= 0
     served_dist = np.full((b, m), np.inf)
     np.minimum.at(served_dist, (episode[chosen], assignment[chosen]), dist[chosen])

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from planopt.assign.floor import Floor
 from planopt.assign.instances import (
     Shop,
     draw_shop,
@@ -22,7 +23,7 @@ from planopt.assign.instances import (
     needing_count,
     normalise_priority,
 )
-from planopt.scenario import ARENA, AssignWorldSpec
+from planopt.scenario import ARENA, MACHINE_RADIUS, ROBOT_RADIUS, AssignWorldSpec  # noqa: F401
 
 DT = 0.1                 # s per step
 DAMPING = 0.25           # share of velocity lost per step
@@ -30,10 +31,10 @@ MASS = 1.0
 SENSITIVITY = 5.0        # force per unit action (MPE's agent.accel default)
 CONTACT_FORCE = 100.0    # MPE world.contact_force
 CONTACT_MARGIN = 1e-3    # k, MPE world.contact_margin
-ROBOT_RADIUS = 0.15      # MPE agent size
-MACHINE_RADIUS = 0.05    # MPE landmark size
 MACHINE_PENALTY = 2.0    # reward lost per robot-(non-needing machine) contact per step
 COLLISION_PENALTY = 1.0  # reward lost per touching robot pair per step
+OBSTACLE_PENALTY = 2.0   # reward lost per robot-obstacle contact per step (as a machine's)
+SERVICE_RADIUS = ROBOT_RADIUS + MACHINE_RADIUS  # a needing machine is served once touched
 
 OPTION_KEYS = ("robot_pos", "robot_vel", "machine_pos", "needs", "priority")
 
@@ -120,6 +121,8 @@ class JobShopEnv:
         self.machines_collide = world.machines_collide
         self.reward_mode = world.reward
         self.priority_weight = world.priority_weight
+        self.floor = Floor.of(world)
+        self.sequence = world.serve == "sequence"
         self.rng = np.random.default_rng(seed)
         self.t = 0
         n, m = self.n_robots, self.n_machines
@@ -129,6 +132,7 @@ class JobShopEnv:
         self._mpos = np.zeros((2, m, batch))
         self._needs = np.zeros((m, batch), dtype=bool)
         self._priority = np.zeros((m, batch))
+        self._served = np.zeros((m, batch), dtype=bool)
         self._geo: dict[str, np.ndarray] | None = None
         # +inf on the diagonal keeps a robot from pushing or touching itself.
         self._self_inf = np.where(np.eye(n, dtype=bool), np.inf, 0.0)[:, :, None]
@@ -169,6 +173,11 @@ class JobShopEnv:
     def needs(self) -> np.ndarray:
         """(B, m) bool: which machines need material (a copy)."""
         return self._needs.T.copy()
+
+    @property
+    def served(self) -> np.ndarray:
+        """(B, m) bool: needing machines a robot has touched this episode (a copy)."""
+        return self._served.T.copy()
 
     @property
     def priority(self) -> np.ndarray:
@@ -213,6 +222,7 @@ class JobShopEnv:
         self._mpos = np.ascontiguousarray(machine_pos.astype(float).transpose(2, 1, 0))
         self._needs = np.ascontiguousarray(needs.T)
         self._priority = np.ascontiguousarray(priority.T)
+        self._served = np.zeros_like(self._needs)
         self.t = 0
         self._geo = None
         self._started = True
@@ -242,6 +252,7 @@ class JobShopEnv:
         is (a2 - a1, a4 - a3)). Returns obs (B, n, obs_dim), team reward (B,), done (B,)
         (True once t == T) and info: ``collisions`` (B,) touching robot pairs,
         ``machine_contacts`` (B,) robot contacts with non-needing machines,
+        ``obstacle_contacts`` (B,) robot contacts with obstacles,
         ``distance`` (B,) path length the robots covered this step.
         """
         if not self._started:
@@ -260,6 +271,7 @@ class JobShopEnv:
         self._geo = None
         self._vel = step_vel * (1.0 - DAMPING) + force * (DT / MASS)
         self.t += 1
+        self._served |= self._needs & (self._geometry()["rm_dist"].min(axis=0) < SERVICE_RADIUS)
         reward, info = self._reward()
         info["distance"] = np.hypot(step_vel[0], step_vel[1]).sum(axis=0) * DT
         done = np.full(self.batch, self.t >= self.steps)
@@ -287,6 +299,9 @@ class JobShopEnv:
         if self.machines_collide:
             scale = contact_scale(geo["rm_dist"], ROBOT_RADIUS + MACHINE_RADIUS)
             force += np.sum(geo["rm"] * scale, axis=2)
+        if self.floor.count:
+            fx, fy, _ = self.floor.contact(self._pos[0], self._pos[1], ROBOT_RADIUS)
+            force += np.stack([fx, fy])
         return force
 
     def _reward(self) -> tuple[np.ndarray, dict]:
@@ -294,21 +309,28 @@ class JobShopEnv:
         geo = self._geometry()
         dist = geo["rm_dist"]                                                   # (n, m, B)
         weight = 1.0 + self.priority_weight * self._priority                    # (m, B)
+        # Served in sequence, a machine has its material and leaves the distance term.
+        waiting = self._needs & ~self._served if self.sequence else self._needs
         if self.reward_mode == "spread":
             # each needing machine: distance to its nearest robot
             nearest = dist.min(axis=0)                                          # (m, B)
-            distance_term = np.sum(np.where(self._needs, weight * nearest, 0.0), axis=0)
+            distance_term = np.sum(np.where(waiting, weight * nearest, 0.0), axis=0)
         else:
             # "paper": each robot: (weighted) distance to its nearest needing machine
-            weighted = np.where(self._needs, weight * dist, np.inf)
+            weighted = np.where(waiting, weight * dist, np.inf)
             nearest = weighted.min(axis=1)                                      # (n, B)
             distance_term = np.where(np.isfinite(nearest), nearest, 0.0).sum(axis=0)
         touching = dist < ROBOT_RADIUS + MACHINE_RADIUS
         machine_contacts = np.sum(touching & ~self._needs, axis=(0, 1))
         collisions = np.sum((geo["rr_dist"] < 2 * ROBOT_RADIUS) & self._upper, axis=(0, 1))
+        obstacle_contacts = np.zeros(self.batch, dtype=int)
+        if self.floor.count:
+            obstacle_contacts = self.floor.contact(self._pos[0], self._pos[1],
+                                                   ROBOT_RADIUS)[2].sum(axis=0)
         reward = (-distance_term - MACHINE_PENALTY * machine_contacts
-                  - COLLISION_PENALTY * collisions)
-        return reward, {"collisions": collisions, "machine_contacts": machine_contacts}
+                  - COLLISION_PENALTY * collisions - OBSTACLE_PENALTY * obstacle_contacts)
+        return reward, {"collisions": collisions, "machine_contacts": machine_contacts,
+                        "obstacle_contacts": obstacle_contacts}
 
     # ------------------------------------------------------------------ observe
 

@@ -16,10 +16,12 @@ import numpy as np
 
 from planopt.assign.checks import check_scenario, estimate  # noqa: F401 (the model's entry)
 from planopt.assign.controller import go_to_goal, goals_from_assignment
-from planopt.assign.env import MACHINE_RADIUS, ROBOT_RADIUS, JobShopEnv
+from planopt.assign.env import JobShopEnv
 from planopt.assign.exact import hungarian_assignment
 from planopt.assign.metrics import AssignmentMetrics
+from planopt.assign.navigate import PathController, grids_for
 from planopt.assign.problem import decision_steps, problem_from_env
+from planopt.assign.sequence import current_goals, plan_in_sequence, reference_bound
 from planopt.progress import NULL_TRACKER, Tracker
 from planopt.results import DecisionRecord, Result, SolverRecord, Timing
 from planopt.scenario import RobotAssignmentScenario, scenario_dict
@@ -27,8 +29,6 @@ from planopt.solvers import Solver, make_solver, solver_info
 
 MODEL = "robot_assignment"
 STEPS_FIELD = "world.steps"  # the episode length's field, for ``planopt.solve(steps=)``
-# A needing machine is served once a robot touches it (centres this close).
-SERVICE_RADIUS = ROBOT_RADIUS + MACHINE_RADIUS
 OPTIMAL_TOLERANCE = 1e-9  # relative: a decision this close to the optimum counts as optimal
 
 def make_scenario_solver(scenario: RobotAssignmentScenario) -> Solver:
@@ -55,12 +55,16 @@ class _Tally:
         b = self.episodes
         self.first_cost, self.first_gap, self.optimal_hits = (np.zeros(b) for _ in range(3))
         self.rewards = np.zeros((self.steps, b))
-        self.totals = {k: np.zeros(b) for k in ("distance", "machine_contacts", "collisions")}
+        self.totals = {k: np.zeros(b) for k in ("distance", "machine_contacts", "collisions",
+                                                 "obstacle_contacts")}
         self.served_at = np.full(self.needing.shape, float(self.steps))
 
-    def record_decision(self, e: int, t: int, objective: float, best: float) -> None:
+    def record_decision(self, e: int, t: int, objective: float, best: float,
+                        optimal: bool | None = None) -> None:
+        """``best``: the optimum (or, in sequence, the LP bound) the gap is taken against;
+        ``optimal``: whether the decision counts as optimal (default: its gap is 0)."""
         gap = (objective - best) / max(abs(best), 1e-9)
-        self.optimal_hits[e] += gap <= OPTIMAL_TOLERANCE
+        self.optimal_hits[e] += gap <= OPTIMAL_TOLERANCE if optimal is None else optimal
         if t == 0:
             self.first_cost[e], self.first_gap[e] = objective, gap
 
@@ -68,9 +72,7 @@ class _Tally:
         self.rewards[t] = reward
         for key in self.totals:
             self.totals[key] += info[key]
-        dist = np.linalg.norm(env.robot_pos[:, :, None, :] - env.machine_pos[:, None, :, :],
-                              axis=-1).min(axis=1)                             # (B, m)
-        newly = self.needing & (dist < SERVICE_RADIUS) & (self.served_at == self.steps)
+        newly = env.served & (self.served_at == self.steps)
         self.served_at[newly] = t + 1
 
     def per_episode(self, priority: np.ndarray) -> dict[str, np.ndarray]:
@@ -84,32 +86,46 @@ class _Tally:
             "distance_travelled": self.totals["distance"],
             "penalties": self.totals["machine_contacts"],
             "collisions": self.totals["collisions"],
+            "obstacle_contacts": self.totals["obstacle_contacts"],
+            "makespan": np.where(self.needing, self.served_at, 0.0).max(axis=1,
+                                                                         initial=0.0),
+            "served": np.where(self.needing.any(axis=1),
+                               (self.needing & (self.served_at < self.steps)).sum(axis=1)
+                               / np.maximum(self.needing.sum(axis=1), 1), 1.0),
         }
 
 
 def _assign_round(solver: Solver, env: JobShopEnv, t: int, time_limit: float, tally: _Tally,
-                  decisions: list[DecisionRecord], tracker: Tracker) -> np.ndarray:
-    """Every episode's assignment at step t (B, n), each decision judged against the
-    Hungarian optimum of the same problem."""
+                  decisions: list[DecisionRecord], tracker: Tracker, grids) -> list:
+    """Every episode's plan at step t: a machine per robot (once; judged against the
+    Hungarian optimum of the same problem) or a route per robot (sequence; judged against
+    the LP bound, optimal only with a proof)."""
     tally.rounds += 1
-    assignment = np.full((env.batch, env.n_robots), -1)
+    plans = []
     for e in range(env.batch):
-        problem = problem_from_env(env, e, time_limit)
-        decision = solver.plan(problem)
-        tally.record_decision(e, t, decision.objective,
-                              problem.cost(hungarian_assignment(problem)))
+        problem = problem_from_env(env, e, time_limit, None if grids is None else grids[e])
+        if problem.sequence:
+            decision = plan_in_sequence(solver, problem)
+            tally.record_decision(e, t, decision.objective, reference_bound(problem),
+                                  optimal=decision.status == "optimal")
+        else:
+            decision = solver.plan(problem)
+            tally.record_decision(e, t, decision.objective,
+                                  problem.cost(hungarian_assignment(problem)))
         decisions.append(DecisionRecord.of(decision, t, episode=e))
-        assignment[e] = decision.plan
+        plans.append(decision.plan)
         tracker.advance(1)
-    return assignment
+    return plans
 
 
-def _actions(solver: Solver, env: JobShopEnv, obs, goals, assignment, avoid: bool):
+def _actions(solver: Solver, env: JobShopEnv, obs, goals, assignment, controller):
     """The learned actors' actions where the solver has them, else the controller's."""
     acts = getattr(solver, "act", None)
     if acts is not None:
         return acts(obs, assignment)
-    if avoid:
+    if isinstance(controller, PathController):
+        return controller.actions(assignment)
+    if controller == "avoid":
         return go_to_goal(env.robot_pos, env.robot_vel, goals, env.machine_pos, assignment,
                           avoid_robots=True)
     return go_to_goal(env.robot_pos, env.robot_vel, goals)
@@ -129,15 +145,29 @@ def run_scenario(scenario: RobotAssignmentScenario, solver: Solver | None = None
     when = set(decision_steps(steps, scenario.solver.reassign_every))
     assignment = np.full((scenario.episodes, env.n_robots), -1)
     goals = env.robot_pos.copy()
+    controller = scenario.solver.controller
+    grids = None
+    if controller == "path" or scenario.world.cost == "path":
+        grids = grids_for(env, scenario.world.grid)
+    if controller == "path":
+        controller = PathController(env, grids)
+    cost_grids = grids if scenario.world.cost == "path" else None
     decisions: list[DecisionRecord] = []
     trajectory = [env.robot_pos.copy()]
+    plans: list = []
+    previous = assignment
     for t in range(steps):
         if t in when:
-            assignment = _assign_round(solver, env, t, scenario.solver.time_limit, tally,
-                                       decisions, tracker)
-            goals = goals_from_assignment(env.robot_pos, env.machine_pos, assignment)
-        actions = _actions(solver, env, obs, goals, assignment,
-                           scenario.solver.controller == "avoid")
+            plans = _assign_round(solver, env, t, scenario.solver.time_limit, tally,
+                                  decisions, tracker, cost_grids)
+        # In sequence a robot moves on to the next machine of its route once one is served.
+        assignment = current_goals(plans, env.served) if env.sequence else np.array(plans)
+        # a robot left without a task holds where it is when that happens
+        changed = (assignment != previous) | (t in when)
+        goals = goals_from_assignment(np.where(changed[..., None], env.robot_pos, goals),
+                                      env.machine_pos, assignment)
+        previous = assignment
+        actions = _actions(solver, env, obs, goals, assignment, controller)
         obs, reward, _, info = env.step(actions)
         tally.record_step(env, t, reward, info)
         trajectory.append(env.robot_pos.copy())

@@ -18,7 +18,7 @@ from pydantic import Field
 from scipy.optimize import linear_sum_assignment
 
 from planopt.assign.problem import AssignmentProblem
-from planopt.errors import InputError
+from planopt.errors import InputError, OptionError
 from planopt.solvers import Decision
 
 Pair = Annotated[Sequence[int], Field(min_length=2, max_length=2)]  # [robot, machine]
@@ -131,8 +131,36 @@ class MilpSolver:
     def check(self, problem: AssignmentProblem) -> None:
         """The options against a problem of the scenario (robot and machine indices in
         range); ``planopt validate`` calls it on the first decision."""
+        if problem.sequence and (self.forbidden or self.capabilities or self.must_serve):
+            name = "forbidden" if self.forbidden else (
+                "capabilities" if self.capabilities else "must_serve")
+            raise OptionError(name, "side constraints apply to one round of assignment"
+                                    " (world.serve: once), not to routes")
         allowed_pairs(problem, self.forbidden, self.capabilities)
         self._must_columns(problem)
+
+    def plan_routes(self, problem: AssignmentProblem) -> Decision:
+        """Serving in sequence: the CP-SAT routing model (``routing.exact_routes``), hinted
+        with rounds of Hungarian; "optimal" only with CP-SAT's proof, else its bound."""
+        from planopt.assign import routing
+        from planopt.assign.sequence import routes_decision, routing_problem
+
+        started = time.perf_counter()
+        rp = routing_problem(problem)
+        hint = routing.rounds_routes(rp, routing.hungarian_assign) if rp.n_robots else None
+        left = max(self.time_limit - (time.perf_counter() - started), 0.01)
+        solution = routing.exact_routes(rp, left, seed=self.seed, hint=hint,
+                                        workers=self.num_workers)
+        info = {"cp_sat_status": solution.status}
+        if not solution.routes and rp.n_tasks:
+            if hint is None:
+                return routes_decision(problem, (), "infeasible", started, info=info)
+            return routes_decision(problem, hint, "time_limit", started, bound=solution.bound,
+                                   info=info)
+        status = {"optimal": "optimal", "feasible": "feasible", "infeasible": "infeasible"
+                  }.get(solution.status, "time_limit")
+        return routes_decision(problem, solution.routes, status, started,
+                               bound=solution.bound, info=info)
 
     def _must_columns(self, problem: AssignmentProblem) -> list[int]:
         """Task columns of ``must_serve``; InputError for a machine that needs nothing."""

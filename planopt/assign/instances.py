@@ -10,7 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planopt.scenario import ARENA, AssignWorldSpec, MachineLayoutSpec
+from planopt.assign.floor import Floor
+from planopt.scenario import ARENA, MACHINE_RADIUS, ROBOT_RADIUS, AssignWorldSpec, MachineLayoutSpec
 
 
 @dataclass(frozen=True)
@@ -37,11 +38,14 @@ def needing_count(world: AssignWorldSpec) -> int:
     return m.needing if isinstance(m, MachineLayoutSpec) else sum(x.needs for x in m)
 
 
-def grid_positions(rows: int, cols: int) -> np.ndarray:
-    """(rows*cols, 2) cell centres of a rows x cols grid over the arena, row by row from
-    the bottom: for 2 x 3, x in {-2/3, 0, 2/3} and y in {-1/2, 1/2}."""
-    xs = -ARENA + (2 * np.arange(cols) + 1) * ARENA / cols
-    ys = -ARENA + (2 * np.arange(rows) + 1) * ARENA / rows
+def grid_positions(rows: int, cols: int, pitch: tuple[float, float] | None = None
+                   ) -> np.ndarray:
+    """(rows*cols, 2) centres of a rows x cols grid, row by row from the bottom, centred on
+    the arena. Without ``pitch`` (dx, dy) the cells spread over the arena: for 2 x 3, x in
+    {-2/3, 0, 2/3} and y in {-1/2, 1/2}."""
+    dx, dy = pitch if pitch is not None else (2 * ARENA / cols, 2 * ARENA / rows)
+    xs = (np.arange(cols) - (cols - 1) / 2) * dx
+    ys = (np.arange(rows) - (rows - 1) / 2) * dy
     gx, gy = np.meshgrid(xs, ys)
     return np.stack([gx.ravel(), gy.ravel()], axis=1)
 
@@ -74,7 +78,7 @@ def draw_shop(world: AssignWorldSpec, batch: int, rng: np.random.Generator) -> S
     if isinstance(spec, MachineLayoutSpec):
         m = spec.machine_count
         if spec.layout == "rows":
-            machine_pos = np.broadcast_to(grid_positions(spec.rows, spec.cols),
+            machine_pos = np.broadcast_to(grid_positions(spec.rows, spec.cols, spec.pitch),
                                           (batch, m, 2)).copy()
         else:
             machine_pos = rng.uniform(-ARENA, ARENA, size=(batch, m, 2))
@@ -95,4 +99,30 @@ def draw_shop(world: AssignWorldSpec, batch: int, rng: np.random.Generator) -> S
         needs = np.broadcast_to(np.array([x.needs for x in spec], dtype=bool), (batch, m)).copy()
         priority = normalise_priority(needs, np.broadcast_to(
             np.array([x.priority for x in spec], dtype=float), (batch, m)))
+    if isinstance(world.robots, int) and world.starts == "clear":
+        robot_pos = clear_starts(robot_pos, machine_pos, Floor.of(world), rng)
     return Shop(robot_pos=robot_pos, machine_pos=machine_pos, needs=needs, priority=priority)
+
+
+START_TRIES = 1000  # redraws of one robot's start before giving up on a clear one
+
+
+def clear_starts(robot_pos: np.ndarray, machine_pos: np.ndarray, floor: Floor,
+                 rng: np.random.Generator) -> np.ndarray:
+    """Robot starts (B, n, 2) redrawn one robot at a time, uniformly on the arena, until each
+    is clear of every machine, obstacle and earlier robot (no contact at t = 0). A robot
+    with no clear place in START_TRIES draws keeps its last one."""
+    out = robot_pos.copy()
+    for b in range(out.shape[0]):
+        for i in range(out.shape[1]):
+            for _ in range(START_TRIES):
+                p = out[b, i]
+                clear = (np.all(np.linalg.norm(machine_pos[b] - p, axis=1)
+                                >= ROBOT_RADIUS + MACHINE_RADIUS + 0.02)
+                         and np.all(np.linalg.norm(out[b, :i] - p, axis=1)
+                                    >= 2 * ROBOT_RADIUS + 0.02)
+                         and floor.clearance(p[:1], p[1:])[0] >= ROBOT_RADIUS + 0.02)
+                if clear:
+                    break
+                out[b, i] = rng.uniform(-ARENA, ARENA, size=2)
+    return out

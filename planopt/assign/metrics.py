@@ -13,10 +13,13 @@ LABELS = {
     "assignment_cost": ("assignment cost (first decision)", "{:.4f}"),
     "assignment_gap": ("gap to optimal assignment", "{:.2%}"),
     "optimal_assignment_rate": ("optimal assignment rate", "{:.1%}"),
-    "service_time": ("priority-weighted service time (steps)", "{:.1f}"),
+    "service_time": ("priority-weighted completion time, sum p_j C_j (steps)", "{:.1f}"),
+    "makespan": ("makespan: last needing machine served (steps; T if not all)", "{:.1f}"),
+    "served": ("needing machines served", "{:.1%}"),
     "distance_travelled": ("distance travelled (arena units)", "{:.2f}"),
     "penalties": ("penalties (non-needing machine contacts)", "{:.1f}"),
     "collisions": ("collisions (robot pairs in contact)", "{:.1f}"),
+    "obstacle_contacts": ("obstacle contacts (robot-obstacle steps)", "{:.1f}"),
 }
 
 
@@ -42,9 +45,12 @@ class AssignmentMetrics:
     assignment_gap: float
     optimal_assignment_rate: float
     service_time: float
+    makespan: float
+    served: float
     distance_travelled: float
     penalties: float
     collisions: float
+    obstacle_contacts: float
     ci95: dict[str, float | None]
     episodes: int
     statuses: dict[str, int]

@@ -17,7 +17,11 @@ class AssignmentProblem:
 
     robot_pos (n, 2), machine_pos (m, 2), needs (m,) bool, priority (m,) (0 where a machine
     needs nothing, summing to 1 over the needing ones). ``step`` is the env step the
-    decision is taken at; ``time_limit`` is seconds per decision.
+    decision is taken at; ``time_limit`` is seconds per decision. ``travel`` (n, m), if
+    given, holds each robot's travel distance to each machine (shortest paths around the
+    floor; inf where none) and replaces the straight line in every cost. ``between`` (m, m)
+    holds machine-to-machine travel distances and ``sequence`` says that every task is to be
+    served, in turn, by routes (``planopt.assign.routing``).
     """
 
     robot_pos: np.ndarray
@@ -26,6 +30,9 @@ class AssignmentProblem:
     priority: np.ndarray
     step: int = 0
     time_limit: float = 10.0
+    travel: np.ndarray | None = None
+    between: np.ndarray | None = None
+    sequence: bool = False
     costs: np.ndarray = field(init=False, repr=False, compare=False)
     tasks: np.ndarray = field(init=False, repr=False, compare=False)
 
@@ -41,7 +48,17 @@ class AssignmentProblem:
         if self.machine_pos.shape != (m, 2) or self.needs.shape != (m,) or \
                 self.priority.shape != (m,):
             raise ValueError("machine_pos (m, 2), needs (m,) and priority (m,) must agree")
-        c, tasks = costs.cost_matrix(self.robot_pos, self.machine_pos, self.needs, self.priority)
+        for name in ("travel", "between"):
+            if getattr(self, name) is not None:
+                value = np.array(getattr(self, name), dtype=float)
+                value.setflags(write=False)
+                object.__setattr__(self, name, value)
+        if self.travel is not None and self.travel.shape != (self.robot_pos.shape[0], m):
+            raise ValueError(f"travel must be (n, m), got {self.travel.shape}")
+        if self.between is not None and self.between.shape != (m, m):
+            raise ValueError(f"between must be (m, m), got {self.between.shape}")
+        c, tasks = costs.cost_matrix(self.robot_pos, self.machine_pos, self.needs, self.priority,
+                                     self.travel)
         c.setflags(write=False)
         object.__setattr__(self, "costs", c)
         object.__setattr__(self, "tasks", tasks)
@@ -59,10 +76,25 @@ class AssignmentProblem:
         """(m_Y,) cost p_j * D of leaving each task unserved."""
         return costs.unserved_costs(self.needs, self.priority)
 
+    def task_travel(self) -> tuple[np.ndarray, np.ndarray]:
+        """Travel distances over the tasks: robot to task (n, m_Y) and task to task
+        (m_Y, m_Y), the paths where given, else straight lines (all finite)."""
+        t = self.tasks
+        if self.travel is not None:
+            start = costs.finite_travel(self.travel[:, t])
+        else:
+            start = np.linalg.norm(self.robot_pos[:, None] - self.machine_pos[None, t], axis=-1)
+        if self.between is not None:
+            between = costs.finite_travel(self.between[np.ix_(t, t)])
+        else:
+            pos = self.machine_pos[t]
+            between = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+        return start, between
+
     def cost(self, assignment) -> float:
         """The evaluator's cost of a per-robot machine assignment (-1 = none)."""
         return costs.assignment_cost(self.robot_pos, self.machine_pos, self.needs,
-                                     self.priority, assignment)
+                                     self.priority, assignment, self.travel)
 
     def assignment_from_pairs(self, robots, task_columns) -> list[int]:
         """Per-robot machine indices from matched (robot, task column) pairs."""
@@ -84,11 +116,23 @@ class AssignmentProblem:
                         solve_s=time.perf_counter() - started, info=info)
 
 
-def problem_from_env(env, episode: int, time_limit: float = 10.0) -> AssignmentProblem:
-    """The decision data of episode ``episode`` of a ``JobShopEnv`` now."""
-    return AssignmentProblem(env.robot_pos[episode], env.machine_pos[episode],
-                             env.needs[episode], env.priority[episode], step=env.t,
-                             time_limit=time_limit)
+def problem_from_env(env, episode: int, time_limit: float = 10.0, grid=None
+                     ) -> AssignmentProblem:
+    """The decision data of episode ``episode`` of a ``JobShopEnv`` now. With a
+    ``PathGrid`` the travel distances are its shortest paths; when the env serves in
+    sequence, the tasks are the needing machines not served yet."""
+    needs = env.needs[episode]
+    if env.sequence:
+        needs = needs & ~env.served[episode]
+    robot_pos = env.robot_pos[episode]
+    travel = between = None
+    if grid is not None:
+        machines = np.arange(env.n_machines)
+        travel = grid.distance(robot_pos, machines)
+        between = grid.between(machines) if env.sequence else None
+    return AssignmentProblem(robot_pos, env.machine_pos[episode], needs, env.priority[episode],
+                             step=env.t, time_limit=time_limit, travel=travel,
+                             between=between, sequence=env.sequence)
 
 
 def decision_steps(steps: int, reassign_every: int) -> list[int]:

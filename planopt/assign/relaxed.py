@@ -8,6 +8,7 @@ the evaluator's cost of the rounded plan.
 
 from __future__ import annotations
 
+import time
 import warnings
 from typing import Annotated
 
@@ -82,6 +83,21 @@ class LpSolver:
         status = "optimal" if gap <= OPTIMAL_GAP else "feasible"
         return problem.decision(plan, status, started, bound=bound,
                                 info={"lp_value": value, "max_fractionality": fractional})
+
+    def plan_routes(self, problem: AssignmentProblem) -> Decision:
+        """Serving in sequence: the routing LP bound (``routing.lp_bound``) and, as the
+        plan, rounds of the assignment LP; "optimal" where the plan meets the bound."""
+        from planopt.assign import routing
+        from planopt.assign.sequence import rounds_routes, routes_decision, routing_problem
+
+        started = time.perf_counter()
+        rp = routing_problem(problem)
+        bound = routing.lp_bound(rp)
+        routes = rounds_routes(self, problem)
+        objective = routing.route_cost(rp, routes)
+        gap = abs(objective - bound) / max(abs(bound), 1e-9)
+        return routes_decision(problem, routes, "optimal" if gap <= OPTIMAL_GAP else "feasible",
+                               started, bound=min(bound, objective), info={"lp_bound": bound})
 
 
 class QpSolver:
