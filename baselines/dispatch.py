@@ -11,9 +11,9 @@ from planopt.assign.problem import AssignmentProblem
 
 
 def _distances(problem: AssignmentProblem) -> np.ndarray:
-    """(n, m_Y) straight-line robot-task distances."""
-    return np.linalg.norm(problem.robot_pos[:, None, :]
-                          - problem.machine_pos[problem.tasks][None, :, :], axis=-1)
+    """(n, m_Y) robot-task travel distances: the problem's paths where it has them
+    (``world.cost: path``), else straight lines."""
+    return problem.task_travel()[0]
 
 
 class NearestSolver:

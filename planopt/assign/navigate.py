@@ -30,6 +30,9 @@ HORIZON = 1.0            # s: collisions later than this do not count
 ROBOT_WEIGHT = 0.4       # w for other robots (arena units / s x s)
 STATIC_WEIGHT = 0.6      # w for machines and obstacles
 SAFETY = 0.02            # extra clearance in the collision test (arena units)
+STUCK_STEPS = 5          # steps without PROGRESS before a robot looks for a detour
+PROGRESS = 0.01          # arena units of distance gained that count as progress
+DETOUR_STEPS = 15        # steps a detour field is followed
 ACTION_GRID = np.linspace(-1.0, 1.0, 9)
 _CANDIDATES = np.stack(np.meshgrid(ACTION_GRID, ACTION_GRID), axis=-1).reshape(-1, 2)
 _GAIN = SENSITIVITY * DT / MASS   # velocity change per unit action
@@ -130,17 +133,28 @@ def _floor_penalty(floor: Floor, here: np.ndarray, after: np.ndarray, horizon: n
 
 class PathController:
     """Drives an env's robots to their assigned machines along shortest paths (one
-    ``PathGrid`` per distinct machine layout in the batch, shared by the episodes)."""
+    ``PathGrid`` per distinct machine layout in the batch, shared by the episodes).
+
+    The grid knows machines and obstacles, not robots. A robot that has made no progress for
+    STUCK_STEPS steps (other robots parked across its way, RVO holding it back) gets a
+    detour: for DETOUR_STEPS steps it descends a field of its own, computed with the nodes
+    around the other robots of its episode taken out of the grid."""
 
     def __init__(self, env: JobShopEnv, grids: list[PathGrid]):
         self.env = env
         self.grids = grids
         # Serving in sequence, a robot whose route is done drives back to where it started
-        # (its dock), out of the way of the others: parked at a service point it would
-        # block the neighbouring machines' service points.
-        self.home = env.robot_pos
-        self.home_node = [grid.nearest_free(home) for grid, home in zip(grids, self.home,
-                                                                        strict=True)]
+        # (its dock; ``PathGrid.parking``), out of the way of the others: parked at a service
+        # point it would block the neighbouring machines' service points.
+        self.home_node = [grid.parking(home) for grid, home in zip(grids, env.robot_pos,
+                                                                   strict=True)]
+        self.home = np.stack([grid.points[node] for grid, node in zip(grids, self.home_node,
+                                                                        strict=True)])
+        shape = (env.batch, env.n_robots)
+        self.goal = np.full(shape, -1)
+        self.best = np.full(shape, np.inf)     # least distance left so far to the goal
+        self.idle_steps = np.zeros(shape, dtype=int)
+        self.detours: dict[tuple[int, int], tuple[int, np.ndarray, int]] = {}
 
     def actions(self, assignment: np.ndarray) -> np.ndarray:
         """(B, n, 2) actions for assignment (B, n) machine indices (-1: hold where it is)."""
@@ -157,7 +171,8 @@ class PathController:
             if not busy.size:
                 continue
             goal = assignment[e, busy]
-            point, left = grid.waypoint(here[e, busy], goal)
+            point, left = grid.waypoint(here[e, busy], None,
+                                        fields=self._fields(e, grid, busy, goal))
             spot = grid.service[goal]
             near = left < APPROACH + SERVICE_REACH
             target = np.where(near[:, None], spot, point)
@@ -169,10 +184,43 @@ class PathController:
             turn[e, busy] = length[:, 0]
             speed = np.minimum(CRUISE_SPEED, CLOSE_PER_STEP * arrive[e, busy] / DT)[:, None]
             preferred[e, busy] = direction / np.maximum(length, 1e-9) * speed
+            self._track(e, grid, busy, goal, arrive[e, busy], here[e])
         m = mpos.shape[1]
         avoid = assignment[..., None] != np.arange(m)
         return rvo_actions(pos, vel, preferred, mpos, avoid, env.floor, arrive, turn)
 
+    def _fields(self, e: int, grid: PathGrid, busy: np.ndarray, goal: np.ndarray
+                ) -> np.ndarray:
+        """(P, N) the field each busy robot descends: its detour's while one is on."""
+        fields = grid.fields(goal)
+        for row, i in enumerate(busy):
+            detour = self.detours.get((e, int(i)))
+            if detour is not None:
+                machine, field, until = detour
+                if machine == goal[row] and self.env.t < until:
+                    fields[row] = field
+                else:
+                    del self.detours[(e, int(i))]
+        return fields
+
+    def _track(self, e: int, grid: PathGrid, busy: np.ndarray, goal: np.ndarray,
+               arrive: np.ndarray, here: np.ndarray) -> None:
+        """Count the steps each robot has gone without progress; start detours."""
+        new = self.goal[e, busy] != goal
+        self.goal[e, busy] = goal
+        self.best[e, busy[new]] = np.inf
+        self.idle_steps[e, busy[new]] = 0
+        gained = arrive < self.best[e, busy] - PROGRESS
+        self.best[e, busy] = np.minimum(self.best[e, busy], arrive)
+        self.idle_steps[e, busy] = np.where(gained, 0, self.idle_steps[e, busy] + 1)
+        for row in np.flatnonzero((self.idle_steps[e, busy] >= STUCK_STEPS)
+                                  & (arrive > PROGRESS)):
+            i = int(busy[row])
+            others = np.delete(here, i, axis=0)
+            field = grid.detour_field(int(goal[row]), others, 2 * ROBOT_RADIUS + SAFETY)
+            if np.isfinite(grid.distance(here[i:i + 1], [goal[row]])).all():
+                self.detours[(e, i)] = (int(goal[row]), field, self.env.t + DETOUR_STEPS)
+            self.idle_steps[e, i] = 0
 
     def _go_home(self, e: int, grid: PathGrid, assignment: np.ndarray, here: np.ndarray,
                  preferred: np.ndarray, turn: np.ndarray) -> None:

@@ -7,7 +7,8 @@ where a robot centred there would overlap an obstacle. Near a machine a robot to
 cost ``CONTACT_DETOUR`` times their length: paths go round machines where they can and
 through a gap narrower than a robot only where nothing else leads to the task. Edges join
 each node to its 16 neighbours (the 8 around it and the 8 a knight's move away), so path
-lengths are within about 3 % of the true shortest; an edge never cuts past a blocked node.
+lengths come out a few per cent over the true shortest (about 3 % on open ground, 6 % round
+a wall's end at the default 0.05 resolution); an edge never cuts past a blocked node.
 
 Each machine j has a virtual source node joined to the free nodes around its service point
 (where a robot touches it with the most room to spare; edge weight: the distance to that
@@ -23,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.spatial import cKDTree
 
 from planopt.assign.floor import Floor
 from planopt.scenario import ARENA, MACHINE_RADIUS, ROBOT_RADIUS
@@ -44,13 +46,16 @@ def service_points(machine_pos: np.ndarray, floor: Floor) -> np.ndarray:
     spots = machine_pos[:, None, :] + ring[None]                                # (m, A, 2)
     clear = np.full(spots.shape[:2], np.inf)
     if len(machine_pos) > 1:
-        dist = np.linalg.norm(spots[:, :, None, :] - machine_pos[None, None], axis=-1)
-        own = np.eye(len(machine_pos), dtype=bool)[:, None, :]
-        clear = np.where(own, np.inf, dist).min(axis=2) - CONTACT_REACH
+        # the two nearest machines of each spot: its own (at SERVICE_REACH) and the next
+        dist, index = cKDTree(machine_pos).query(spots.reshape(-1, 2), k=2)
+        own = np.repeat(np.arange(len(machine_pos)), SERVICE_ANGLES)
+        other = np.where(index[:, 0] == own, dist[:, 1], dist[:, 0])
+        clear = other.reshape(spots.shape[:2]) - CONTACT_REACH
     if floor.count:
         clear = np.minimum(clear, floor.clearance(spots[..., 0], spots[..., 1]) - ROBOT_RADIUS)
-    # the arena's middle breaks ties, so that an open machine is served from inside
-    clear = clear - 1e-3 * np.linalg.norm(spots, axis=-1)
+    # Room beyond a robot's size does not matter; among spots with enough, the one nearest
+    # the arena's middle wins, so that an open machine is served from inside.
+    clear = np.minimum(clear, ROBOT_RADIUS) - 1e-3 * np.linalg.norm(spots, axis=-1)
     best = np.argmax(clear, axis=1)
     return spots[np.arange(len(machine_pos)), best]
 # 16-neighbourhood offsets with the nodes each edge passes next to (both must be free)
@@ -88,19 +93,28 @@ class PathGrid:
         points = np.stack([gx.ravel(), gy.ravel()], axis=1)
         free = floor.clearance(points[:, 0], points[:, 1]) >= ROBOT_RADIUS + MARGIN
         machine_pos = np.asarray(machine_pos, dtype=float).reshape(-1, 2)
-        to_machine = np.linalg.norm(points[:, None, :] - machine_pos[None], axis=-1)
-        zone = (to_machine < CONTACT_REACH + MARGIN).any(axis=1) if len(machine_pos) else \
-            np.zeros(len(points), dtype=bool)
+        zone = np.zeros(len(points), dtype=bool)
+        if len(machine_pos):
+            zone = cKDTree(machine_pos).query(points)[0] < CONTACT_REACH + MARGIN
         rows, cols, weights = _grid_edges(free.reshape(s, s), zone.reshape(s, s), resolution)
         # Each machine's source joins the free nodes around its service point.
         service = service_points(machine_pos, floor)
-        to_service = np.linalg.norm(points[:, None, :] - service[None], axis=-1)
-        near = (to_service < 2 * resolution) & free[:, None]
-        node, machine = np.nonzero(near)
+        around = cKDTree(points).query_ball_point(service, 2 * resolution) if len(service) \
+            else []
+        machine = np.repeat(np.arange(len(around)), [len(a) for a in around])
+        node = np.concatenate([np.asarray(a, dtype=int) for a in around]) if len(around) \
+            else np.zeros(0, dtype=int)
+        # Attach outside every contact zone where the machine allows it, so that the last
+        # stretch is not charged as a contact; a machine crowded all round keeps them all.
+        keep = free[node] & ~zone[node]
+        crowded = ~np.isin(np.arange(len(service)), machine[keep])
+        keep |= free[node] & crowded[machine]
+        node, machine = node[keep], machine[keep]
         n = len(points)
         rows = np.concatenate([rows, n + machine])
         cols = np.concatenate([cols, node])
-        weights = np.concatenate([weights, to_service[node, machine] + SERVICE_REACH])
+        weights = np.concatenate([weights, np.linalg.norm(points[node] - service[machine], axis=1)
+                                  + SERVICE_REACH])
         size = n + len(machine_pos)
         graph = csr_matrix((weights, (rows, cols)), shape=(size, size))
         return cls(resolution, xs, points, free, zone, machine_pos, graph, service)
@@ -135,6 +149,22 @@ class PathGrid:
                 self._fields[("node", v)] = row[:self.n_nodes]
         return np.stack([self._fields[k] for k in key]) if key else np.zeros((0, self.n_nodes))
 
+    def detour_field(self, machine: int, blockers: np.ndarray, radius: float) -> np.ndarray:
+        """(N,) travel distance to ``machine`` with the nodes within ``radius`` of each of
+        ``blockers`` (k, 2) (robots parked in the way) taken out of the grid."""
+        from scipy.sparse import diags
+
+        keep = np.ones(self.graph.shape[0])
+        if len(blockers):
+            hit = cKDTree(self.points).query_ball_point(np.asarray(blockers, float), radius)
+            for nodes in hit:
+                keep[np.asarray(nodes, dtype=int)] = 0.0
+        mask = diags(keep)
+        graph = (mask @ self.graph @ mask).tocsr()
+        graph.eliminate_zeros()
+        return dijkstra(graph, directed=True, indices=[self.n_nodes + int(machine)])[0][
+            :self.n_nodes]
+
     def _window(self, pos: np.ndarray, reach: int) -> np.ndarray:
         """(P, w) node indices of the (2 reach)^2 nodes around each of pos (P, 2)."""
         s = self.xs.size
@@ -162,10 +192,22 @@ class PathGrid:
                 self.points[node] - pos[stuck], axis=1)[None]).T
         return out
 
+    def parking(self, pos: np.ndarray) -> np.ndarray:
+        """(P,) the node each of pos (P, 2) parks at: the nearest wall-free node inside the
+        arena, outside every contact zone and at least two robot radii (+ margin) from every
+        service point, so that a parked robot blocks no machine (the nearest free node if
+        the floor has no such place)."""
+        pos = np.asarray(pos, dtype=float).reshape(-1, 2)
+        ok = self.free & ~self.zone & np.all(np.abs(self.points) <= ARENA, axis=1)
+        if len(self.service):
+            ok &= cKDTree(self.service).query(self.points)[0] >= 2 * ROBOT_RADIUS + 2 * MARGIN
+        if not ok.any():
+            return self.nearest_free(pos)
+        index = np.flatnonzero(ok)
+        return index[cKDTree(self.points[index]).query(pos)[1]]
+
     def nearest_free(self, pos: np.ndarray) -> np.ndarray:
         """(P,) index of the wall-free node nearest to each of pos (P, 2)."""
-        from scipy.spatial import cKDTree
-
         if not hasattr(self, "_tree"):
             self._free_index = np.flatnonzero(self.free)
             self._tree = cKDTree(self.points[self._free_index])
