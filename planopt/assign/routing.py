@@ -482,6 +482,8 @@ def lp_bound(problem: RoutingProblem) -> float:
         return 0.0  # every distance is 0
     cost, a_eq, b_eq, a_ub, b_ub, upper = _interval_lp(problem, reach, tau)
     bounds = np.column_stack([np.zeros(upper.size), upper])
+    # HiGHS through linprog: 0.8 s at 20 robots x 100 tasks (107k columns); cvxpy + Clarabel
+    # took 6.4 s on the same LP to the same value.
     result = linprog(cost, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=b_eq, bounds=bounds,
                      method="highs")
     if result.status != 0:
