@@ -9,7 +9,8 @@ achieve against the direct controller on the same episodes.
    needing machines served.
 3. The paper's shop (jobshop.yaml, 20 episodes, assignment unchanged): contacts per episode
    with each controller, and how many of them come from a start inside a machine's contact
-   zone (MPE draws starts uniformly; no controller can avoid those).
+   zone (MPE draws starts uniformly; no controller can avoid those); and the path
+   controller with starts drawn clear (``world.starts: clear``, a different draw).
 
 Run: planopt bench floor [--repeats N] [--episodes N]
 """
@@ -97,9 +98,11 @@ def main(argv: list[str]) -> None:
           f" {1 - ours['return'] / today['return']:.1%} better (target >= 30 %)")
     paper = SCENARIOS / "jobshop.yaml"
     rows = []
-    for controller in ("direct", "path"):
-        r = episode_metrics(paper, args.episodes, **{"solver.controller": controller})
-        rows.append([controller, f"{r['return']:.2f}", f"{r['contacts']:.2f}",
+    for controller, starts in (("direct", "uniform"), ("path", "uniform"), ("path", "clear")):
+        r = episode_metrics(paper, args.episodes, **{"solver.controller": controller,
+                                                     "world.starts": starts})
+        rows.append([f"{controller}, {starts} starts", f"{r['return']:.2f}",
+                     f"{r['contacts']:.2f}",
                      f"{r['from_start']:.2f}", f"{r['contacts'] - r['from_start']:.2f}",
                      f"{r['collisions']:.2f}"])
     print_table(f"the paper's shop (jobshop.yaml), {args.episodes} episodes, hungarian",

@@ -1,4 +1,4 @@
-"""Result records (schema planopt.result/2), the atomic JSON writer and the console summary."""
+"""Result records (schema planopt.result/3), the atomic JSON writer and the console summary."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from planopt.errors import InputError
 from planopt.solvers import Decision
 
 # /2: the solver's category is "category" (was "kind", which now means only the model)
-SCHEMA = "planopt.result/2"
+SCHEMA = "planopt.result/3"
 
 
 class Metrics(Protocol):
@@ -97,7 +97,7 @@ class Result:
     trace: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     def to_json(self) -> dict[str, Any]:
-        """The planopt.result/2 record (README, "Result JSON")."""
+        """The planopt.result/3 record (README, "Result JSON")."""
         return {"schema": SCHEMA, "planopt_version": __version__, "kind": self.model,
                 "scenario": self.scenario,
                 "solver": {"name": self.solver.name, "category": self.solver.category,

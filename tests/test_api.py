@@ -24,7 +24,7 @@ def test_solve_returns_a_typed_result_that_serialises_and_summarises():
     assert result.model == "uav_search" and result.seed == 1 and len(result.decisions) == 6
     assert result.decisions[0].step == 0 and result.solver.category == "heuristic"
     data = json.loads(json.dumps(result.to_json()))
-    assert data["schema"] == "planopt.result/2"
+    assert data["schema"] == "planopt.result/3"
     assert data["metrics"]["targets_captured"] == result.metrics.targets_captured
     assert "targets captured" in result.summary()
 

@@ -8,7 +8,7 @@ def test_solve_default_scenario_writes_json_and_plot(tmp_path, capsys):
     out, png = tmp_path / "r.json", tmp_path / "r.png"
     assert main(["solve", "--steps", "5", "--out", str(out), "--plot", str(png)]) == 0
     data = json.loads(out.read_text())
-    assert data["schema"] == "planopt.result/2"
+    assert data["schema"] == "planopt.result/3"
     assert data["kind"] == "uav_search"
     assert data["scenario"]["steps"] == 5
     assert data["scenario"]["world"]["grid"] == [50, 50]

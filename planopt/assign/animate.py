@@ -6,12 +6,19 @@ import numpy as np
 
 from planopt.animation import save_animation
 from planopt.assign.env import MACHINE_RADIUS, ROBOT_RADIUS
-from planopt.assign.plot import ROBOT_COLOURS
+from planopt.assign.plot import ROBOT_COLOURS, draw_obstacles
 from planopt.results import Result
 
 
 def assignment_by_step(result: Result, episode: int, steps: int, robots: int) -> np.ndarray:
-    """(steps + 1, robots) machine index each robot is assigned at each step (-1: none)."""
+    """(steps + 1, robots) machine index each robot heads for at each step (-1: none)."""
+    heading = result.trace.get("heading")
+    if heading is not None and len(heading):
+        # the run kept it (serving in sequence a robot moves along its route)
+        out = np.full((steps + 1, robots), -1)
+        out[:len(heading)] = heading[:, episode]
+        out[len(heading):] = heading[-1, episode]
+        return out
     out = np.full((steps + 1, robots), -1)
     for d in sorted((d for d in result.decisions if d.episode == episode),
                     key=lambda d: d.step):
@@ -41,6 +48,7 @@ def animate_episode(result: Result, path, fps: int = 10, episode: int = 0) -> No
     for j, (x, y) in enumerate(machines):
         colour = cmap(0.25 + 0.75 * priority[j] / top) if needs[j] else "lightgrey"
         ax.add_patch(Circle((x, y), MACHINE_RADIUS, fc=colour, ec="k", lw=0.6, zorder=2))
+    draw_obstacles(ax, tr)
     colours = [ROBOT_COLOURS[i % len(ROBOT_COLOURS)] for i in range(robots)]
     discs = [ax.add_patch(Circle(traj[0, i], ROBOT_RADIUS, color=colours[i], zorder=4))
              for i in range(robots)]

@@ -155,6 +155,7 @@ def run_scenario(scenario: RobotAssignmentScenario, solver: Solver | None = None
     decisions: list[DecisionRecord] = []
     trajectory = [env.robot_pos.copy()]
     plans: list = []
+    heading: list[np.ndarray] = []      # per step, the machine each robot heads for
     previous = assignment
     for t in range(steps):
         if t in when:
@@ -167,6 +168,7 @@ def run_scenario(scenario: RobotAssignmentScenario, solver: Solver | None = None
         goals = goals_from_assignment(np.where(changed[..., None], env.robot_pos, goals),
                                       env.machine_pos, assignment)
         previous = assignment
+        heading.append(assignment)
         actions = _actions(solver, env, obs, goals, assignment, controller)
         obs, reward, _, info = env.step(actions)
         tally.record_step(env, t, reward, info)
@@ -177,7 +179,9 @@ def run_scenario(scenario: RobotAssignmentScenario, solver: Solver | None = None
                 for s in sorted({d.status for d in decisions})}
     trace = {"trajectory": np.array(trajectory), "machine_pos": machine_pos,
              "needs": tally.needing, "priority": priority, "rewards": tally.rewards,
-             "first_plan": [d.plan for d in decisions if d.step == 0]}
+             "first_plan": [d.plan for d in decisions if d.step == 0],
+             "heading": np.array(heading), "rects": env.floor.rects,
+             "discs": env.floor.discs}
     return Result(model=MODEL, scenario=scenario_dict(scenario),
                   solver=SolverRecord(scenario.solver.name,
                                       solver_info(scenario.solver.name, MODEL).category,

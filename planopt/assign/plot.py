@@ -50,15 +50,18 @@ def _floor_panel(ax, result: Result, episode: int) -> None:
             ax.add_patch(plt.Rectangle((x - 0.06, y - 0.06), 0.12, 0.12, fc="lightgrey",
                                        ec="grey", zorder=2))
         ax.add_patch(Circle((x, y), MACHINE_RADIUS, fill=False, ec="k", lw=0.5, zorder=3))
+    draw_obstacles(ax, tr)
     for i in range(traj.shape[1]):
         colour = ROBOT_COLOURS[i % len(ROBOT_COLOURS)]
         ax.plot(traj[:, i, 0], traj[:, i, 1], "-", color=colour, lw=1.5, zorder=4,
                 label=f"robot {i}" if traj.shape[1] <= 10 else None)
         ax.plot(*traj[0, i], "o", color=colour, ms=5, mec="k", zorder=5)
         ax.add_patch(Circle(traj[-1, i], ROBOT_RADIUS, color=colour, alpha=0.25, zorder=3))
-        if i < len(plan) and plan[i] >= 0:
-            ax.plot([traj[0, i, 0], machines[plan[i], 0]], [traj[0, i, 1], machines[plan[i], 1]],
-                    ":", color=colour, lw=0.8, zorder=3)
+        route = _route(plan[i]) if i < len(plan) else []
+        if route:
+            xs = [traj[0, i, 0], *machines[route, 0]]
+            ys = [traj[0, i, 1], *machines[route, 1]]
+            ax.plot(xs, ys, ":", color=colour, lw=0.8, zorder=3)
     reach = max(1.05, float(np.abs(traj).max()) + ROBOT_RADIUS)
     ax.set_xlim(-reach, reach)
     ax.set_ylim(-reach, reach)
@@ -68,9 +71,30 @@ def _floor_panel(ax, result: Result, episode: int) -> None:
     ax.set_ylabel("y")
     ax.set_title(f"{result.scenario['name']}: {result.solver.name}, seed {result.seed},"
                  f" episode {episode}\nred: needing machines (darker = higher priority),"
-                 " grey: not needing, dotted: first assignment", fontsize=9)
+                 " grey: not needing, black: obstacles, dotted: first assignment (route)",
+                 fontsize=9)
     if traj.shape[1] <= 10:
         ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
+
+
+def _route(plan) -> list[int]:
+    """The machines a robot's first plan sends it to, in order: one machine (-1: none) or,
+    serving in sequence, its route."""
+    if isinstance(plan, (list, tuple)):
+        return [int(j) for j in plan]
+    return [int(plan)] if plan >= 0 else []
+
+
+def draw_obstacles(ax, trace: dict) -> None:
+    """The floor's rectangles and discs in black (traces of runs without obstacles have
+    none)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
+
+    for x0, y0, x1, y1 in trace.get("rects", ()):
+        ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fc="k", ec="k", zorder=2))
+    for x, y, r in trace.get("discs", ()):
+        ax.add_patch(Circle((x, y), r, fc="k", ec="k", zorder=2))
 
 
 def _reward_panel(ax2, result: Result) -> None:

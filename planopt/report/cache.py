@@ -3,7 +3,7 @@
 A run's key hashes its validated scenario (solver, options and seed included), the planopt
 version, the result schema, and the bytes of any file an option names (a checkpoint), so a
 changed input is a new run. A finished run is two files written atomically:
-``KEY.trace.json.gz`` (plot data) first, then ``KEY.json`` (the planopt.result/2 record);
+``KEY.trace.json.gz`` (plot data) first, then ``KEY.json`` (the planopt.result/3 record);
 the JSON's presence marks it done.
 """
 
@@ -71,7 +71,7 @@ def decode_trace(value: Any) -> Any:
 
 @dataclass(frozen=True)
 class RunRecord:
-    """A finished run: its result JSON (planopt.result/2) and its decoded trace."""
+    """A finished run: its result JSON (planopt.result/3) and its decoded trace."""
 
     key: str
     result: dict[str, Any]

@@ -223,17 +223,22 @@ def _assign_row(solver: str, ok: list[Outcome]) -> tuple[str, ...]:
             fmt(*_per_episode(ok, "assignment_gap"), spec="{:.2%}"),
             fmt(*_per_episode(ok, "optimal_assignment_rate"), spec="{:.1%}"),
             fmt(*_per_episode(ok, "service_time"), spec="{:.1f}"),
+            fmt(*_per_episode(ok, "makespan"), spec="{:.1f}"),
+            fmt(*_per_episode(ok, "served"), spec="{:.1%}"),
             fmt(*_per_episode(ok, "distance_travelled")),
             fmt(*_per_episode(ok, "penalties"), spec="{:.1f}"),
             fmt(*_per_episode(ok, "collisions"), spec="{:.1f}"),
+            fmt(*_per_episode(ok, "obstacle_contacts"), spec="{:.1f}"),
             _decision_ms(ok))
 
 
 def assign_table(label: str, by_solver: dict[str, list[Outcome]]) -> Table:
-    rows = _solver_rows(by_solver, 9, _assign_row)
+    rows = _solver_rows(by_solver, 12, _assign_row)
     return Table(header=("solver", "category", "seeds x episodes", "episode return",
-                         "assignment cost", "gap to optimum", "optimal rate", "service time",
-                         "distance", "penalties", "collisions", "decision ms (median / max)"),
+                         "assignment cost", "gap to optimum", "optimal rate",
+                         "weighted completion", "makespan", "served", "distance",
+                         "machine contacts", "collisions", "obstacle contacts",
+                         "decision ms (median / max)"),
                  rows=tuple(rows),
                  caption=f"{label}: mean ± 95 % CI over all episodes of all seeds")
 

@@ -59,7 +59,7 @@ def test_solve_writes_json_and_plot_and_is_deterministic(tmp_path, capsys):
     assert "episode return" in summary and "optimal assignment rate" in summary
     assert png.stat().st_size > 10_000
     a, b = json.loads(out1.read_text()), json.loads(out2.read_text())
-    assert a["schema"] == "planopt.result/2" and a["kind"] == "robot_assignment"
+    assert a["schema"] == "planopt.result/3" and a["kind"] == "robot_assignment"
     for name in ("episode_return", "assignment_cost", "optimal_assignment_rate",
                  "distance_travelled", "penalties", "collisions"):
         assert isinstance(a["metrics"][name], float), name

@@ -193,3 +193,15 @@ def test_path_costs_reach_every_assigner_through_the_problem():
                                 travel=travel)
     assert problem.costs[0, 0] == pytest.approx(travel[0, 0])
     assert problem.cost([0]) == pytest.approx(travel[0, 0])
+
+
+def test_a_sequence_run_with_obstacles_plots_and_animates(tmp_path):
+    result = _run({"episodes": 1, "world": {
+        "steps": 12, "robots": 2, "starts": "clear", "serve": "sequence", "cost": "path",
+        "machines": {"rows": 2, "cols": 3, "needing": 3},
+        "obstacles": [{"rect": [-1.3, -0.05, 0.4, 0.05]}, {"disc": [0.6, -0.8]}]},
+        "solver": {"controller": "path"}})
+    planopt.plot(result, tmp_path / "floor.png")
+    planopt.animate(result, tmp_path / "floor.gif", fps=5)
+    assert (tmp_path / "floor.png").stat().st_size > 0
+    assert (tmp_path / "floor.gif").stat().st_size > 0

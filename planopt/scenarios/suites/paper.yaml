@@ -7,8 +7,10 @@ title: "planopt: exact, relaxed, heuristic and learned planners on the IM-CSPH a
 description: >-
   UAV collaborative search (IM-CSPH) on the README's 50x50 gray area and on a small map
   where the exhaustive oracle `enumerate` can run, and robot-task assignment in the
-  Att-Sched job shop (3 robots, 6 machines, 3 needing) and a larger shop (10 robots, 15
-  tasks, reassigned every 10 steps). Every solver is scored by the same evaluator.
+  Att-Sched job shop (3 robots, 6 machines, 3 needing), a larger shop (10 robots, 15
+  tasks, reassigned every 10 steps), and two shop floors where every task is served in
+  sequence along shortest paths: the large shop with aisles, and a floor with a wall and
+  pillars. Every solver is scored by the same evaluator.
 seeds: 5
 solvers:
   uav_search: all
@@ -28,6 +30,15 @@ scenarios:
   - scenario: ../jobshop_large.yaml
     label: jobshop-large
     exclude: [att-sched, maddpg]  # their checkpoints are trained for 3 robots and 3 tasks
+  - scenario: ../jobshop_aisles.yaml
+    label: jobshop-aisles
+    # every task served in sequence; milp and routing stop at the time limit
+    overrides: {solver.time_limit: 0.2}
+    exclude: [att-sched, maddpg]
+  - scenario: ../jobshop_obstacles.yaml
+    label: jobshop-obstacles
+    overrides: {solver.time_limit: 0.2, episodes: 10}
+    exclude: [att-sched, maddpg]
 training:                         # planopt train's logs (its log.csv), one per seed
   - label: "Att-Sched (paper's loss, argmax decoding)"
     logs: "../../../reports/training/logs/att-sched-seed*.csv"
