@@ -3,10 +3,10 @@ achieve against the direct controller on the same episodes.
 
 1. The path-cost matrix for 100 robots x 100 tasks (a 10 x 10 machine grid with a wall):
    building the grid plus 100 Dijkstra runs plus the lookups, median of repeats.
-2. jobshop_aisles (20 episodes): today's setting (hungarian once, reassigned every 10
-   steps, direct controller) against the same episodes with routes on path costs and the
-   path controller; contacts + collisions as a share of the direct controller's, return,
-   needing machines served.
+2. jobshop_aisles (seeds 10-14 x 20 episodes; the controller was tuned on seeds 0-4):
+   today's setting (hungarian once, reassigned every 10 steps, direct controller) against
+   the same episodes with routes on path costs and the path controller; contacts +
+   collisions as a share of the direct controller's, return, needing machines served.
 3. The paper's shop (jobshop.yaml, 20 episodes, assignment unchanged): contacts per episode
    with each controller, and how many of them come from a start inside a machine's contact
    zone (MPE draws starts uniformly; no controller can avoid those); and the path
@@ -60,6 +60,15 @@ def episode_metrics(path: Path, episodes: int, **overrides) -> dict:
             "from_start": start_contacts}
 
 
+def mean_over_seeds(path: Path, episodes: int, seeds: list[int], **overrides) -> dict:
+    """episode_metrics averaged over runs with each seed (every run has ``episodes``);
+    ``served`` is the lowest share of any run."""
+    runs = [episode_metrics(path, episodes, seed=seed, **overrides) for seed in seeds]
+    out = {key: float(np.mean([r[key] for r in runs])) for key in runs[0]}
+    out["served"] = min(r["served"] for r in runs)
+    return out
+
+
 def _start_contacts(result) -> float:
     """Mean contact-steps per episode of robots still inside the contact zone they started
     in (before they first left it)."""
@@ -76,22 +85,27 @@ def main(argv: list[str]) -> None:
         "\n\n")[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--seeds", default="10,11,12,13,14",
+                        help="scenario seeds of the aisles comparison (default: ones the"
+                             " controller was not tuned on; it was tuned on 0-4)")
     args = parser.parse_args(argv)
     seconds, finite = path_cost_time(args.repeats)
     print_table("path-cost matrix, 100 robots x 100 tasks (target <= 50 ms)",
                 ["what", "median", "reachable pairs"],
                 [["grid + 100 Dijkstra + lookups", f"{seconds * 1e3:.1f} ms", f"{finite:.0%}"]])
     aisles = SCENARIOS / "jobshop_aisles.yaml"
-    today = episode_metrics(aisles, args.episodes, **{
+    seeds = [int(v) for v in args.seeds.split(",")]
+    today = mean_over_seeds(aisles, args.episodes, seeds, **{
         "world.serve": "once", "world.cost": "euclid", "solver.controller": "direct"})
-    ours = episode_metrics(aisles, args.episodes)
+    ours = mean_over_seeds(aisles, args.episodes, seeds)
     both = [today["contacts"] + today["collisions"], ours["contacts"] + ours["collisions"]]
     rows = [[name, f"{r['return']:.1f}", f"{r['contacts']:.1f}", f"{r['collisions']:.1f}",
              f"{r['served']:.1%}", f"{r['makespan']:.1f}"]
             for name, r in (("direct controller, once (today)", today),
                             ("path controller, routes on path costs", ours))]
-    print_table(f"jobshop_aisles, {args.episodes} episodes (same draws)",
-                ["setting", "return", "machine contacts", "collisions", "served", "makespan"],
+    print_table(f"jobshop_aisles, seeds {args.seeds} x {args.episodes} episodes (same draws)",
+                ["setting", "return", "machine contacts", "collisions", "served (lowest)",
+                 "makespan"],
                 rows)
     print(f"contacts + collisions: {both[1]:.1f} / {both[0]:.1f} = {both[1] / both[0]:.1%}"
           f" of the direct controller's (target <= 10 %); return"

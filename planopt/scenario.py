@@ -317,8 +317,15 @@ class MachineLayoutSpec(_Spec):
         return self.rows * self.cols
 
     @property
-    def pitch(self) -> tuple[float, float]:
-        """(along a row, between rows): centre distances of a ``rows`` grid."""
+    def pitch(self) -> tuple[float, float] | None:
+        """(along a row, between rows): centre distances of a ``rows`` grid fixed by
+        ``spacing`` or ``aisle``; None when the grid spreads over the arena."""
+        if self.spacing is None and self.aisle is None:
+            return None
+        return self._pitch
+
+    @property
+    def _pitch(self) -> tuple[float, float]:
         dx = self.spacing if self.spacing is not None else 2 * ARENA / self.cols
         dy = self.aisle + 2 * MACHINE_RADIUS if self.aisle is not None else 2 * ARENA / self.rows
         return dx, dy
@@ -329,7 +336,7 @@ class MachineLayoutSpec(_Spec):
         if self.needing > self.machine_count:
             problems.append((("needing",), f"{self.needing} needing machines but only"
                              f" {self.machine_count} machines"))
-        dx, dy = self.pitch
+        dx, dy = self._pitch
         for name, count, step in (("spacing", self.cols, dx), ("aisle", self.rows, dy)):
             if (count - 1) * step / 2 > ARENA + 1e-12:
                 problems.append(((name,), f"{count} machines at a pitch of {step:g} span"

@@ -145,13 +145,7 @@ def run_scenario(scenario: RobotAssignmentScenario, solver: Solver | None = None
     when = set(decision_steps(steps, scenario.solver.reassign_every))
     assignment = np.full((scenario.episodes, env.n_robots), -1)
     goals = env.robot_pos.copy()
-    controller = scenario.solver.controller
-    grids = None
-    if controller == "path" or scenario.world.cost == "path":
-        grids = grids_for(env, scenario.world.grid)
-    if controller == "path":
-        controller = PathController(env, grids)
-    cost_grids = grids if scenario.world.cost == "path" else None
+    controller, cost_grids = _controller_and_grids(scenario, env)
     decisions: list[DecisionRecord] = []
     trajectory = [env.robot_pos.copy()]
     plans: list = []
@@ -175,13 +169,30 @@ def run_scenario(scenario: RobotAssignmentScenario, solver: Solver | None = None
         trajectory.append(env.robot_pos.copy())
         tracker.advance(1, f"mean return so far"
                            f" {tally.rewards[:t + 1].sum(axis=0).mean():.2f}")
-    statuses = {s: sum(d.status == s for d in decisions)
-                for s in sorted({d.status for d in decisions})}
     trace = {"trajectory": np.array(trajectory), "machine_pos": machine_pos,
              "needs": tally.needing, "priority": priority, "rewards": tally.rewards,
              "first_plan": [d.plan for d in decisions if d.step == 0],
              "heading": np.array(heading), "rects": env.floor.rects,
              "discs": env.floor.discs}
+    return _result(scenario, tally, priority, decisions, started, trace)
+
+
+def _controller_and_grids(scenario: RobotAssignmentScenario, env: JobShopEnv):
+    """The controller (a name, or the PathController) and the path grids the costs use
+    (None: straight lines); one grid per episode, shared where the layouts are equal."""
+    controller = scenario.solver.controller
+    grids = None
+    if controller == "path" or scenario.world.cost == "path":
+        grids = grids_for(env, scenario.world.grid)
+    if controller == "path":
+        controller = PathController(env, grids)
+    return controller, grids if scenario.world.cost == "path" else None
+
+
+def _result(scenario: RobotAssignmentScenario, tally: _Tally, priority: np.ndarray,
+            decisions: list[DecisionRecord], started: float, trace: dict) -> Result:
+    statuses = {s: sum(d.status == s for d in decisions)
+                for s in sorted({d.status for d in decisions})}
     return Result(model=MODEL, scenario=scenario_dict(scenario),
                   solver=SolverRecord(scenario.solver.name,
                                       solver_info(scenario.solver.name, MODEL).category,

@@ -43,9 +43,13 @@ def grid_positions(rows: int, cols: int, pitch: tuple[float, float] | None = Non
     """(rows*cols, 2) centres of a rows x cols grid, row by row from the bottom, centred on
     the arena. Without ``pitch`` (dx, dy) the cells spread over the arena: for 2 x 3, x in
     {-2/3, 0, 2/3} and y in {-1/2, 1/2}."""
-    dx, dy = pitch if pitch is not None else (2 * ARENA / cols, 2 * ARENA / rows)
-    xs = (np.arange(cols) - (cols - 1) / 2) * dx
-    ys = (np.arange(rows) - (rows - 1) / 2) * dy
+    if pitch is None:
+        # written as before fixed pitches existed, so that the positions stay bit for bit
+        xs = -ARENA + (2 * np.arange(cols) + 1) * ARENA / cols
+        ys = -ARENA + (2 * np.arange(rows) + 1) * ARENA / rows
+    else:
+        xs = (np.arange(cols) - (cols - 1) / 2) * pitch[0]
+        ys = (np.arange(rows) - (rows - 1) / 2) * pitch[1]
     gx, gy = np.meshgrid(xs, ys)
     return np.stack([gx.ravel(), gy.ravel()], axis=1)
 

@@ -33,6 +33,7 @@ SAFETY = 0.02            # extra clearance in the collision test (arena units)
 STUCK_STEPS = 5          # steps without PROGRESS before a robot looks for a detour
 PROGRESS = 0.01          # arena units of distance gained that count as progress
 DETOUR_STEPS = 15        # steps a detour field is followed
+RETREAT = 0.36           # how far from a busy service point a robot waits its turn
 ACTION_GRID = np.linspace(-1.0, 1.0, 9)
 _CANDIDATES = np.stack(np.meshgrid(ACTION_GRID, ACTION_GRID), axis=-1).reshape(-1, 2)
 _GAIN = SENSITIVITY * DT / MASS   # velocity change per unit action
@@ -68,14 +69,16 @@ def _penalty(ttc: np.ndarray, weight: float, horizon: np.ndarray | float = HORIZ
 
 def rvo_actions(robot_pos: np.ndarray, robot_vel: np.ndarray, preferred: np.ndarray,
                 machine_pos: np.ndarray, avoid_machine: np.ndarray, floor: Floor,
-                arrive: np.ndarray | None = None, turn: np.ndarray | None = None
-                ) -> np.ndarray:
+                arrive: np.ndarray | None = None, turn: np.ndarray | None = None,
+                share: np.ndarray | None = None) -> np.ndarray:
     """Actions (B, n, 2) in [-1, 1]^2. robot_pos, robot_vel, preferred (B, n, 2); machine_pos
     (B, m, 2); avoid_machine (B, n, m) bool: which machines each robot keeps clear of;
     arrive (B, n): travel distance until the robot is at its goal (inf: none), beyond which
     a candidate's straight line is not followed, so contacts there do not count; turn
     (B, n): distance to the carrot, where the path may bend: machines and obstacles (which
-    the path already avoids) count only up to there."""
+    the path already avoids) count only up to there; share (B, n, n): the part of
+    avoiding j that robot i takes on (RVO's 1/2 by default; share[i, j] + share[j, i] = 1),
+    through the relative velocity (v' - v_i) / share + v_i - v_j."""
     exact = (preferred - (1.0 - DAMPING) * robot_vel) / _GAIN
     exact = exact / np.maximum(np.max(np.abs(exact), axis=-1, keepdims=True), 1.0)
     actions = np.concatenate([np.broadcast_to(_CANDIDATES, exact.shape[:2] + _CANDIDATES.shape),
@@ -94,7 +97,9 @@ def rvo_actions(robot_pos: np.ndarray, robot_vel: np.ndarray, preferred: np.ndar
     n = robot_pos.shape[1]
     if n > 1:
         offset = here[:, None, :, :] - here[:, :, None, :]                    # (B, i, j, 2)
-        rel = (2.0 * after[:, :, None, :, :] - robot_vel[:, :, None, None, :]
+        alpha = np.full(offset.shape[:3], 0.5) if share is None else share   # (B, i, j)
+        turn_i = after[:, :, None, :, :] - robot_vel[:, :, None, None, :]       # v' - v_i
+        rel = (turn_i / alpha[..., None, None] + robot_vel[:, :, None, None, :]
                - robot_vel[:, None, :, None, :])                              # (B, i, j, K, 2)
         reach = margin_reach(offset, 2 * ROBOT_RADIUS)[..., None]
         ttc = time_to_contact(offset[:, :, :, None, :], rel, reach)
@@ -176,6 +181,9 @@ class PathController:
             spot = grid.service[goal]
             near = left < APPROACH + SERVICE_REACH
             target = np.where(near[:, None], spot, point)
+            waits, retreat = give_way(spot, left, here[e, busy])
+            near |= waits
+            target = np.where(waits[:, None], retreat, target)
             direction = target - here[e, busy]
             length = np.linalg.norm(direction, axis=1, keepdims=True)
             remaining = np.where(np.isfinite(left), left - SERVICE_REACH, length[:, 0])
@@ -218,7 +226,7 @@ class PathController:
             i = int(busy[row])
             others = np.delete(here, i, axis=0)
             field = grid.detour_field(int(goal[row]), others, 2 * ROBOT_RADIUS + SAFETY)
-            if np.isfinite(grid.distance(here[i:i + 1], [goal[row]])).all():
+            if np.isfinite(grid.waypoint(here[i:i + 1], None, fields=field[None])[1]).all():
                 self.detours[(e, i)] = (int(goal[row]), field, self.env.t + DETOUR_STEPS)
             self.idle_steps[e, i] = 0
 
@@ -238,6 +246,31 @@ class PathController:
         speed = np.minimum(CRUISE_SPEED, CLOSE_PER_STEP * remaining / DT)
         preferred[idle] = direction / np.maximum(length, 1e-9) * speed
         turn[idle] = length[:, 0]
+
+
+def give_way(spot: np.ndarray, left: np.ndarray, here: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """Robots whose service points are too close to stand at side by side (machines 0.16
+    apart along a line) take turns: the one with less distance left goes first, the other
+    waits RETREAT away from the first one's service point. spot, here (P, 2); left (P,).
+    Returns which robots wait (P,) and where (P, 2)."""
+    count = len(spot)
+    clash = np.linalg.norm(spot[:, None] - spot[None], axis=-1) < 2 * ROBOT_RADIUS + SAFETY
+    np.fill_diagonal(clash, False)
+    order = np.lexsort((np.arange(count), left))           # by distance left, then index
+    rank = np.empty(count, dtype=int)
+    rank[order] = np.arange(count)
+    first = clash & (rank[None, :] < rank[:, None])        # first[i, j]: j goes before i
+    waits = first.any(axis=1)
+    retreat = here.copy()
+    for i in np.flatnonzero(waits):
+        others = spot[first[i]]
+        gap = here[i] - others                                 # away from their spots
+        dist = np.linalg.norm(gap, axis=1)
+        k = int(np.argmin(dist))
+        if dist[k] < RETREAT:
+            retreat[i] = others[k] + gap[k] / max(dist[k], 1e-9) * RETREAT
+    return waits, retreat
 
 
 def grids_for(env: JobShopEnv, resolution: float) -> list[PathGrid]:

@@ -31,7 +31,7 @@ from planopt.scenario import ARENA, MACHINE_RADIUS, ROBOT_RADIUS
 
 MARGIN = 0.01            # clearance kept beyond contact (arena units)
 CONTACT_DETOUR = 4.0     # edge-length factor inside a machine's contact zone
-BORDER = 0.3             # the grid reaches this far beyond the arena
+BORDER = 0.25            # the grid reaches this far beyond the arena
 CONTACT_REACH = ROBOT_RADIUS + MACHINE_RADIUS
 SERVICE_REACH = CONTACT_REACH - 0.01   # centre distance a robot serves a machine from
 SERVICE_ANGLES = 72
@@ -39,8 +39,9 @@ SERVICE_ANGLES = 72
 
 def service_points(machine_pos: np.ndarray, floor: Floor) -> np.ndarray:
     """(m, 2) for each machine the point at SERVICE_REACH from its centre (touching it)
-    with the most clearance from the other machines and the obstacles: where a robot
-    stands to serve it without touching anything else if it can."""
+    with the most clearance (up to a robot radius) from the other machines, the obstacles
+    and the robots serving earlier machines: where a robot stands to serve it without
+    touching anything else if it can."""
     angle = np.linspace(0.0, 2 * np.pi, SERVICE_ANGLES, endpoint=False)
     ring = SERVICE_REACH * np.stack([np.cos(angle), np.sin(angle)], axis=1)     # (A, 2)
     spots = machine_pos[:, None, :] + ring[None]                                # (m, A, 2)
@@ -56,8 +57,24 @@ def service_points(machine_pos: np.ndarray, floor: Floor) -> np.ndarray:
     # Room beyond a robot's size does not matter; among spots with enough, the one nearest
     # the arena's middle wins, so that an open machine is served from inside.
     clear = np.minimum(clear, ROBOT_RADIUS) - 1e-3 * np.linalg.norm(spots, axis=-1)
-    best = np.argmax(clear, axis=1)
-    return spots[np.arange(len(machine_pos)), best]
+    chosen = np.zeros((len(machine_pos), 2))
+    # Machine by machine, the service points already chosen count as robots standing there:
+    # neighbours along a line get points on alternate sides where both sides are open, so
+    # that two robots can serve them at once. Only machines whose points can come within
+    # two robot radii of each other matter.
+    near = cKDTree(machine_pos).query_ball_point(machine_pos,
+                                                2 * SERVICE_REACH + 2 * ROBOT_RADIUS)
+    for j in range(len(machine_pos)):
+        room = clear[j]
+        earlier = [k for k in near[j] if k < j]
+        if earlier:
+            gap = spots[j][:, None, :] - chosen[earlier][None]
+            side = np.sqrt((gap * gap).sum(axis=-1).min(axis=1))
+            # ... but never at the cost of touching a machine or an obstacle
+            fits = room >= min(room.max(), 0.0)
+            room = np.where(fits, np.minimum(room, side - 2 * ROBOT_RADIUS), -np.inf)
+        chosen[j] = spots[j, np.argmax(room)]
+    return chosen
 # 16-neighbourhood offsets with the nodes each edge passes next to (both must be free)
 _OFFSETS = [(1, 0, ()), (0, 1, ()), (1, 1, ((1, 0), (0, 1))), (1, -1, ((1, 0), (0, -1))),
             (2, 1, ((1, 0), (1, 1))), (1, 2, ((0, 1), (1, 1))),

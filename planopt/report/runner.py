@@ -33,6 +33,22 @@ class SuiteRun:
     failed: int
 
 
+def _split_cached(suite: Suite, keys: list[str], cache: RunCache, fresh: bool
+                  ) -> tuple[dict[str, dict[str, Any]], dict[str, RunRecord]]:
+    """(runs to do by key, runs read back from the cache by key); each key once."""
+    todo: dict[str, dict[str, Any]] = {}
+    stored: dict[str, RunRecord] = {}
+    for spec, key in zip(suite.runs, keys, strict=True):
+        if key in todo or key in stored:
+            continue
+        record = None if fresh else cache.load_if_whole(key)
+        if record is None:
+            todo[key] = spec.scenario
+        else:
+            stored[key] = record
+    return todo, stored
+
+
 def run_suite(suite: Suite, out_dir: str | Path, *, backend: str = "local", jobs: int = 2,
               address: str | None = None, fresh: bool = False,
               quiet: bool = False) -> SuiteRun:
@@ -45,16 +61,7 @@ def run_suite(suite: Suite, out_dir: str | Path, *, backend: str = "local", jobs
     cache = RunCache(out_dir)
     cache.clean()
     keys = [run_key(spec.scenario) for spec in suite.runs]
-    todo: dict[str, dict[str, Any]] = {}
-    stored: dict[str, RunRecord] = {}
-    for spec, key in zip(suite.runs, keys, strict=True):
-        if key in todo or key in stored:
-            continue
-        record = None if fresh else cache.load_if_whole(key)
-        if record is None:
-            todo[key] = spec.scenario
-        else:
-            stored[key] = record
+    todo, stored = _split_cached(suite, keys, cache, fresh)
     blocked = [str(p) for key in todo for p in cache.blocked(key)]
     if blocked:
         raise InputError(f"{blocked[0]} is not a file (a run is stored there); remove it",

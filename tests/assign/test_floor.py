@@ -99,11 +99,25 @@ world:
     ({"cost": "manhattan"}, "world.cost"),
     ({"serve": "twice"}, "world.serve"),
     ({"grid": 0.001}, "world.grid"),
+    ({"starts": "anywhere"}, "world.starts"),
+    ({"machines": {"rows": 2, "cols": 30, "spacing": 0.2}}, "world.machines.spacing"),
 ])
 def test_bad_floor_fields_are_named(world, field):
     with pytest.raises(planopt.InputError) as caught:
         parse_scenario({"kind": "robot_assignment", "world": world})
     assert field in str(caught.value)
+
+
+def test_a_bad_controller_exits_2_naming_the_field(tmp_path):
+    import subprocess
+    import sys
+
+    path = tmp_path / "bad.yaml"
+    path.write_text("kind: robot_assignment\nsolver: {controller: orca}\n")
+    done = subprocess.run([sys.executable, "-m", "planopt", "validate", str(path)],
+                          capture_output=True, text=True)
+    assert done.returncode == 2
+    assert "solver.controller" in done.stderr and "Traceback" not in done.stderr
 
 
 def test_time_to_contact_by_hand():
@@ -205,3 +219,22 @@ def test_a_sequence_run_with_obstacles_plots_and_animates(tmp_path):
     planopt.animate(result, tmp_path / "floor.gif", fps=5)
     assert (tmp_path / "floor.png").stat().st_size > 0
     assert (tmp_path / "floor.gif").stat().st_size > 0
+
+
+def test_neighbours_along_a_line_get_service_points_two_robots_can_use_at_once():
+    line = np.array([[-0.16, 0.0], [0.0, 0.0], [0.16, 0.0]])
+    spots = PathGrid.build(NO_FLOOR, line, 0.05).service
+    assert np.allclose(np.linalg.norm(spots - line, axis=1), SERVICE_REACH)
+    gaps = np.linalg.norm(spots[:, None] - spots[None], axis=-1)[np.triu_indices(3, 1)]
+    assert gaps.min() >= 2 * 0.15
+
+
+def test_robots_with_clashing_service_points_take_turns():
+    from planopt.assign.navigate import RETREAT, give_way
+
+    spot = np.array([[0.0, 0.2], [0.16, 0.2], [1.0, 1.0]])
+    here = np.array([[0.0, 0.5], [0.2, 0.3], [0.5, 0.5]])
+    left = np.array([0.3, 0.1, 0.9])
+    waits, retreat = give_way(spot, left, here)
+    assert waits.tolist() == [True, False, False]      # robot 1 is nearer and goes first
+    assert np.linalg.norm(retreat[0] - spot[1]) >= RETREAT - 1e-9
