@@ -3,7 +3,7 @@ achieve against the direct controller on the same episodes.
 
 1. The path-cost matrix for 100 robots x 100 tasks (a 10 x 10 machine grid with a wall):
    building the grid plus 100 Dijkstra runs plus the lookups, median of repeats.
-2. jobshop_aisles (seeds 10-14 x 20 episodes; the controller was tuned on seeds 0-4):
+2. jobshop_aisles (seeds 20-24 x 20 episodes; the controller was tuned on seeds 0-14):
    today's setting (hungarian once, reassigned every 10 steps, direct controller) against
    the same episodes with routes on path costs and the path controller; contacts +
    collisions as a share of the direct controller's, return, needing machines served.
@@ -85,9 +85,9 @@ def main(argv: list[str]) -> None:
         "\n\n")[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--episodes", type=int, default=20)
-    parser.add_argument("--seeds", default="10,11,12,13,14",
+    parser.add_argument("--seeds", default="20,21,22,23,24",
                         help="scenario seeds of the aisles comparison (default: ones the"
-                             " controller was not tuned on; it was tuned on 0-4)")
+                             " controller was not tuned on; it was tuned on 0-4 and 10-14)")
     args = parser.parse_args(argv)
     seconds, finite = path_cost_time(args.repeats)
     print_table("path-cost matrix, 100 robots x 100 tasks (target <= 50 ms)",

@@ -140,10 +140,12 @@ class PathController:
     """Drives an env's robots to their assigned machines along shortest paths (one
     ``PathGrid`` per distinct machine layout in the batch, shared by the episodes).
 
-    The grid knows machines and obstacles, not robots. A robot that has made no progress for
-    STUCK_STEPS steps (other robots parked across its way, RVO holding it back) gets a
+    The grid knows machines and obstacles, not robots, and lets a path squeeze past machines
+    (at a price) where RVO will not follow it. A robot that has made no progress for
+    STUCK_STEPS steps (other robots across its way, or a gap RVO keeps it out of) gets a
     detour: for DETOUR_STEPS steps it descends a field of its own, computed with the nodes
-    around the other robots of its episode taken out of the grid."""
+    around the other robots of its episode and those in any machine's contact zone taken
+    out of the grid (kept only if it still reaches the machine)."""
 
     def __init__(self, env: JobShopEnv, grids: list[PathGrid]):
         self.env = env
@@ -225,9 +227,12 @@ class PathController:
                                   & (arrive > PROGRESS)):
             i = int(busy[row])
             others = np.delete(here, i, axis=0)
-            field = grid.detour_field(int(goal[row]), others, 2 * ROBOT_RADIUS + SAFETY)
-            if np.isfinite(grid.waypoint(here[i:i + 1], None, fields=field[None])[1]).all():
-                self.detours[(e, i)] = (int(goal[row]), field, self.env.t + DETOUR_STEPS)
+            # round the other robots if that leads there, else at least round the machines
+            for blockers in (others, others[:0]):
+                field = grid.detour_field(int(goal[row]), blockers, 2 * ROBOT_RADIUS + SAFETY)
+                if np.isfinite(grid.waypoint(here[i:i + 1], None, fields=field[None])[1]).all():
+                    self.detours[(e, i)] = (int(goal[row]), field, self.env.t + DETOUR_STEPS)
+                    break
             self.idle_steps[e, i] = 0
 
     def _go_home(self, e: int, grid: PathGrid, assignment: np.ndarray, here: np.ndarray,

@@ -168,10 +168,12 @@ class PathGrid:
 
     def detour_field(self, machine: int, blockers: np.ndarray, radius: float) -> np.ndarray:
         """(N,) travel distance to ``machine`` with the nodes within ``radius`` of each of
-        ``blockers`` (k, 2) (robots parked in the way) taken out of the grid."""
+        ``blockers`` (k, 2) (robots parked in the way) and every node in a machine's contact
+        zone taken out of the grid: a way round that touches nothing (inf where none)."""
         from scipy.sparse import diags
 
         keep = np.ones(self.graph.shape[0])
+        keep[:self.n_nodes][self.zone] = 0.0
         if len(blockers):
             hit = cKDTree(self.points).query_ball_point(np.asarray(blockers, float), radius)
             for nodes in hit:
