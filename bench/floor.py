@@ -7,7 +7,7 @@ achieve against the direct controller on the same episodes.
    today's setting (hungarian once, reassigned every 10 steps, direct controller) against
    the same episodes with routes on path costs and the path controller; contacts +
    collisions as a share of the direct controller's, return, needing machines served.
-3. The paper's shop (jobshop.yaml, 20 episodes, assignment unchanged): contacts per episode
+3. The paper's shop (jobshop.yaml, the same seeds, assignment unchanged): contacts per episode
    with each controller, and how many of them come from a start inside a machine's contact
    zone (MPE draws starts uniformly; no controller can avoid those); and the path
    controller with starts drawn clear (``world.starts: clear``, a different draw).
@@ -113,13 +113,14 @@ def main(argv: list[str]) -> None:
     paper = SCENARIOS / "jobshop.yaml"
     rows = []
     for controller, starts in (("direct", "uniform"), ("path", "uniform"), ("path", "clear")):
-        r = episode_metrics(paper, args.episodes, **{"solver.controller": controller,
-                                                     "world.starts": starts})
+        r = mean_over_seeds(paper, args.episodes, seeds, **{"solver.controller": controller,
+                                                            "world.starts": starts})
         rows.append([f"{controller}, {starts} starts", f"{r['return']:.2f}",
                      f"{r['contacts']:.2f}",
                      f"{r['from_start']:.2f}", f"{r['contacts'] - r['from_start']:.2f}",
                      f"{r['collisions']:.2f}"])
-    print_table(f"the paper's shop (jobshop.yaml), {args.episodes} episodes, hungarian",
+    print_table(f"the paper's shop (jobshop.yaml), seeds {args.seeds} x {args.episodes}"
+                " episodes, hungarian",
                 ["controller", "return", "machine contacts", "of which from the start",
                  "after the start", "collisions"], rows)
     print(f"load average {os.getloadavg()[0]:.2f}")
