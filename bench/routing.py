@@ -1,9 +1,9 @@
 """Routing (tasks served in sequence, planopt.assign.routing): the OR-Tools heuristic against
-CP-SAT's bound and the LP bound on random Euclidean instances, and tiny instances CP-SAT
-proves. Medians over the instances, this run.
+CP-SAT's bound, the LP bound and the Lagrangian q-route bound on random Euclidean instances,
+and tiny instances CP-SAT proves. Medians over the instances, this run.
 
 Run: planopt bench routing [--instances 3] [--robots 20 --tasks 100]
-     [--heuristic-limit 10] [--exact-limit 60] [--workers 1] [--tiny 5]
+     [--heuristic-limit 10] [--exact-limit 60] [--workers 1] [--tiny 5] [--levels 3000]
 
 Robots and tasks uniform in [-1, 1]^2, Dirichlet(1) weights, instance i seeded i. CP-SAT
 starts from the heuristic's routes (hint); the ratios are heuristic objective / bound (1.00 =
@@ -32,6 +32,7 @@ from planopt.assign.routing import (  # noqa: E402
     heuristic_routes,
     hungarian_assign,
     lp_bound,
+    qroute_bound,
     rounds_routes,
     route_cost,
 )
@@ -55,16 +56,19 @@ def measure(problem: RoutingProblem, args: argparse.Namespace) -> dict:
     rounds = route_cost(problem, rounds_routes(problem, hungarian_assign))
     exact, e_s = timed(lambda: exact_routes(problem, args.exact_limit, hint=heuristic.routes,
                                             workers=args.workers))
+    qroute, q_s = timed(lambda: qroute_bound(problem, upper=heuristic.objective,
+                                             levels=args.levels))
     return {"heuristic": heuristic.objective, "heuristic s": h_s, "lp": bound, "lp s": lp_s,
             "rounds": rounds, "cp-sat": exact.objective, "cp-sat bound": exact.bound,
-            "cp-sat s": e_s, "status": exact.status,
-            "h / cp-sat bound": heuristic.objective / exact.bound,
-            "h / lp": heuristic.objective / bound}
+            "cp-sat s": e_s, "status": exact.status, "q-route bound": qroute,
+            "q-route s": q_s, "h / cp-sat bound": heuristic.objective / exact.bound,
+            "h / lp": heuristic.objective / bound, "h / q-route": heuristic.objective / qroute}
 
 
 COLUMNS = [("heuristic", ".4f"), ("heuristic s", ".1f"), ("rounds", ".4f"), ("lp", ".4f"),
            ("lp s", ".2f"), ("cp-sat", ".4f"), ("cp-sat bound", ".4f"), ("cp-sat s", ".1f"),
-           ("h / cp-sat bound", ".3f"), ("h / lp", ".3f")]
+           ("q-route bound", ".4f"), ("q-route s", ".1f"),
+           ("h / cp-sat bound", ".3f"), ("h / lp", ".3f"), ("h / q-route", ".3f")]
 
 
 def large_table(args: argparse.Namespace) -> None:
@@ -89,10 +93,11 @@ def tiny_table(args: argparse.Namespace) -> None:
                      f"{exact.objective / best:.6f}",
                      f"{(exact.objective - exact.bound) / exact.objective:.0e}",
                      f"{1e3 * e_s:.0f}", f"{lp_bound(problem) / best:.3f}",
+                     f"{qroute_bound(problem, levels=args.levels) / best:.4f}",
                      f"{heuristic.objective / best:.4f}"])
     print_table("3 robots x 6 tasks: CP-SAT (10 s limit) against brute force",
                 ["seed", "optimum", "cp-sat", "cp-sat/opt", "gap", "ms", "lp/opt",
-                 "heur/opt"], rows)
+                 "q-route/opt", "heur/opt"], rows)
     print("gap: (objective - bound) / objective of CP-SAT; heur: heuristic with 0.1 s")
 
 
@@ -105,6 +110,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--exact-limit", type=float, default=60.0, help="seconds")
     parser.add_argument("--workers", type=int, default=1, help="CP-SAT threads")
     parser.add_argument("--tiny", type=int, default=5, help="tiny instances (0: none)")
+    parser.add_argument("--levels", type=int, default=3000,
+                        help="weight units of the q-route bound (more: tighter, slower)")
     args = parser.parse_args(argv)
     print(f"load average at start {os.getloadavg()[0]:.2f} ({os.cpu_count()} CPUs)")
     if args.tiny:

@@ -566,3 +566,138 @@ def _reach_later(reach: np.ndarray, between: np.ndarray) -> np.ndarray:
     robot's first task (inf when there is no other task)."""
     other = np.where(np.eye(between.shape[0], dtype=bool), np.inf, between)
     return (reach[:, :, None] + other[None, :, :]).min(axis=1)
+
+
+# --- lower bound: Lagrangian relaxation over q-routes ---------------------------------------
+
+QROUTE_LEVELS = 3000     # weight units: tail weights are counted in steps of sum(w) / this
+QROUTE_ITERATIONS = 150  # subgradient steps
+QROUTE_HALVING = 30      # the step factor halves every this many steps
+
+
+def qroute_bound(problem: RoutingProblem, upper: float | None = None,
+                 levels: int = QROUTE_LEVELS, iterations: int = QROUTE_ITERATIONS) -> float:
+    """A lower bound on the optimal sum_j w_j C_j by Lagrangian relaxation (subgradient).
+
+    A route's cost is sum over its hops of the hop's length times the weight of the tasks
+    from there to the route's end (its tail weight). Relaxing "each task served once" with
+    multipliers pi_j leaves one problem per robot: its best route of reduced cost
+    cost - sum pi_j, over q-routes (task sequences that may repeat a task, but never
+    j -> k -> j), found by one dynamic programme over (first task, tail weight) shared by all
+    robots. Validity: distances are first closed under shortest paths (no longer than
+    before, so no route costs more), tail weights are counted in whole units of
+    delta = sum(w) / levels rounded down (less than they are), and every real route is a
+    q-route, so L(pi) = sum pi_j + sum_i min(0, best reduced cost of robot i) <= optimum for
+    any pi; tasks lighter than one unit are left out of the routes (with the triangle
+    inequality, leaving a task out makes no other completion later) and add w_j times
+    their least start distance. Returns the best L(pi) met; ``upper`` (an objective of some
+    routes, default: Hungarian rounds) sets the Polyak step sizes.
+    """
+    n, k = problem.n_robots, problem.n_tasks
+    if k == 0 or n == 0:
+        return 0.0 if k == 0 else math.inf
+    between = _closure(problem.between)
+    start = _reach(problem.start, between)
+    total = float(problem.weight.sum())
+    if total <= 0:
+        return 0.0
+    delta = total / levels
+    units = np.floor(problem.weight / delta).astype(int)
+    light = units < 1
+    light_part = float(np.sum(problem.weight[light] * start[:, light].min(axis=0)))
+    heavy = np.flatnonzero(~light)
+    if upper is None:
+        upper = route_cost(problem, rounds_routes(problem, hungarian_assign))
+    table = _QRoutes(start[:, heavy], between[np.ix_(heavy, heavy)], units[heavy], delta)
+    pi = problem.weight[heavy] * start[:, heavy].min(axis=0)
+    best, factor = -math.inf, 1.0
+    for step in range(iterations):
+        value, visits = table.solve(pi)
+        value += light_part
+        best = max(best, value)
+        gradient = 1.0 - visits
+        norm = float(gradient @ gradient)
+        if norm == 0 or upper - value <= 1e-12 * max(abs(upper), 1.0):
+            break
+        pi = pi + factor * (upper - value) / norm * gradient
+        if step % QROUTE_HALVING == QROUTE_HALVING - 1:
+            factor *= 0.5
+    # the dynamic programme sums in floating point: give up LP_SAFETY as lp_bound does
+    return max(0.0, best * (1.0 - LP_SAFETY))
+
+
+def _closure(between: np.ndarray) -> np.ndarray:
+    """Task-to-task distances closed under shortest paths (Floyd-Warshall, scipy)."""
+    from scipy.sparse.csgraph import shortest_path
+
+    # explicit zeros of a dense matrix would read as missing arcs: add a tiny epsilon
+    # only where the input is exactly 0 off the diagonal, then subtract it back
+    dense = np.array(between, dtype=float)
+    zero = (dense == 0) & ~np.eye(len(dense), dtype=bool)
+    closed = shortest_path(np.where(zero, 1e-300, dense), method="FW", directed=True)
+    return np.where(zero, 0.0, np.minimum(closed, dense))
+
+
+class _QRoutes:
+    """The pricing problem of qroute_bound on the heavy tasks: start (n, h), between
+    (h, h), units (h,) >= 1, delta (weight per unit)."""
+
+    def __init__(self, start: np.ndarray, between: np.ndarray, units: np.ndarray,
+                 delta: float):
+        self.start, self.units, self.delta = start, units, delta
+        self.hop = between.copy()
+        np.fill_diagonal(self.hop, np.inf)
+        self.top = int(units.sum())
+
+    def solve(self, pi: np.ndarray) -> tuple[float, np.ndarray]:
+        """L(pi) without the light tasks, and how often each task is visited by the robots'
+        best q-routes (the subgradient is 1 - visits)."""
+        f, f2, nxt, nxt2 = self._suffixes(pi)
+        n, h = self.start.shape
+        levels = np.arange(self.top + 1)
+        whole = self.start[:, :, None] * (self.delta * levels)[None, None, :] + f[None]
+        flat = whole.reshape(n, -1)
+        pick = np.argmin(flat, axis=1)
+        value = flat[np.arange(n), pick]
+        visits = np.zeros(h)
+        for i in np.flatnonzero(value < 0):
+            j, level = divmod(int(pick[i]), self.top + 1)
+            second = False
+            while j >= 0 and level > 0:
+                visits[j] += 1
+                after = nxt2[j, level] if second else nxt[j, level]
+                level -= self.units[j]
+                second = after >= 0 and nxt[after, level] == j   # no j -> k -> j
+                j = after
+        return float(pi.sum() + np.minimum(value, 0.0).sum()), visits
+
+    def _suffixes(self, pi: np.ndarray):
+        """Best and second-best (by a different next task) reduced cost of a q-route suffix
+        that starts at task j with tail weight U units, for every (j, U); -1 = route ends."""
+        h, top, u = len(self.units), self.top, self.units
+        f, f2 = np.full((h, top + 1), np.inf), np.full((h, top + 1), np.inf)
+        nxt, nxt2 = np.full((h, top + 1), -1), np.full((h, top + 1), -1)
+        rows = np.arange(h)
+        for level in range(1, top + 1):
+            rest = level - u                                   # the tail after j, in units
+            ok = rest >= 0
+            cols = np.clip(rest, 0, top)
+            back = nxt[:, cols].T == rows[:, None]              # k's best goes back to j
+            tail = np.where(back, f2[:, cols].T, f[:, cols].T)
+            with np.errstate(invalid="ignore"):
+                cand = self.hop * (self.delta * cols)[:, None] + tail
+            cand[~ok | (rest == 0)] = np.inf
+            two = np.argpartition(cand, 1, axis=1)[:, :2] if h > 1 else np.zeros((h, 2), int)
+            c = cand[rows[:, None], two]
+            order = np.argsort(c, axis=1)
+            c, two = np.take_along_axis(c, order, 1), np.take_along_axis(two, order, 1)
+            end = np.where(rest == 0, 0.0, np.inf)             # j is the route's last task
+            ends_first = end <= c[:, 0]
+            best = np.where(ends_first, end, c[:, 0])
+            second = np.where(ends_first, c[:, 0], np.minimum(end, c[:, 1]))
+            f[:, level] = np.where(ok, best - pi, np.inf)
+            f2[:, level] = np.where(ok, second - pi, np.inf)
+            nxt[:, level] = np.where(ends_first | ~ok, -1, two[:, 0])
+            nxt2[:, level] = np.where(ends_first, two[:, 0],
+                                      np.where(end <= c[:, 1], -1, two[:, 1]))
+        return f, f2, nxt, nxt2

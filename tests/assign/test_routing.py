@@ -15,6 +15,7 @@ from planopt.assign.routing import (
     heuristic_routes,
     hungarian_assign,
     lp_bound,
+    qroute_bound,
     rounds_routes,
     route_cost,
 )
@@ -147,3 +148,39 @@ def test_empty_problems():
     for solution in (exact_routes(robotless, 1.0), heuristic_routes(robotless, 1.0)):
         assert (solution.routes, solution.status) == ((), "infeasible")
     assert lp_bound(robotless) == np.inf
+
+
+def _random_problem(seed: int, metric: bool = True) -> RoutingProblem:
+    rng = np.random.default_rng(seed)
+    n, k = int(rng.integers(1, 4)), int(rng.integers(1, 6))
+    robots, tasks = rng.uniform(-1, 1, (n, 2)), rng.uniform(-1, 1, (k, 2))
+    start = np.linalg.norm(robots[:, None] - tasks[None], axis=-1)
+    between = np.linalg.norm(tasks[:, None] - tasks[None], axis=-1)
+    if not metric:  # stretch some distances so the triangle inequality fails
+        between = between * rng.uniform(1.0, 3.0, between.shape)
+        np.fill_diagonal(between, 0.0)
+        start = start * rng.uniform(1.0, 3.0, start.shape)
+    return RoutingProblem(start, between, rng.dirichlet(np.ones(k)))
+
+
+@pytest.mark.parametrize("metric", [True, False])
+def test_qroute_bound_never_exceeds_the_optimum_and_is_close_on_tiny_instances(metric):
+    ratios = []
+    for seed in range(30):
+        problem = _random_problem(seed, metric)
+        _, best = brute_force_routes(problem)
+        bound = qroute_bound(problem, levels=200, iterations=30)
+        assert bound <= best * (1 + 1e-9)
+        ratios.append(bound / best)
+    assert np.median(ratios) > 0.95
+
+
+def test_qroute_bound_is_below_the_heuristic_on_a_larger_instance():
+    rng = np.random.default_rng(7)
+    robots, tasks = rng.uniform(-1, 1, (4, 2)), rng.uniform(-1, 1, (15, 2))
+    problem = RoutingProblem(np.linalg.norm(robots[:, None] - tasks[None], axis=-1),
+                             np.linalg.norm(tasks[:, None] - tasks[None], axis=-1),
+                             rng.dirichlet(np.ones(15)))
+    heuristic = heuristic_routes(problem, 0.3)
+    bound = qroute_bound(problem, upper=heuristic.objective, levels=500, iterations=60)
+    assert lp_bound(problem) * 0.9 <= bound <= heuristic.objective
