@@ -3,7 +3,8 @@ obstacles (RVO), within the env's action bound and under its unchanged MPE physi
 
 Each step a robot's preferred velocity points at a carrot on its shortest path
 (``PathGrid.waypoint``), at a speed that closes half the distance left per step, capped at
-``CRUISE_SPEED``; close to its machine it aims at the centre (a robot serves by touching).
+``CRUISE_SPEED``; close to its machine it heads for the machine's service point, where it
+touches it (that serves it) without touching anything else.
 It then picks, among a grid of actions in [-1, 1]^2, the one whose next velocity
 v' = (1 - damping) v + 5 a dt best trades deviation from the preferred velocity against
 the time to the first collision (van den Berg, Lin and Manocha, "Reciprocal velocity
@@ -11,7 +12,8 @@ obstacles", 2008: penalty w / t_c + |v' - v_pref|): against each other robot wit
 reciprocal relative velocity 2 v' - v_i - v_j (each robot takes half the avoiding), and
 against every machine but its own goal and every obstacle with v'. No maintained RVO2
 package exists for Python; this sampled form vectorises over episodes, robots and
-candidates at once.
+candidates at once. ``PathController`` adds what the grid does not know: detours round
+robots in the way, turns at service points too close to use at once, and parking.
 """
 
 from __future__ import annotations
