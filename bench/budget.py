@@ -34,6 +34,13 @@ CASES = [
     ("jobshop 30 robots, 100 machines", "scenarios/jobshop.yaml",
      {"world.robots": 30, "world.machines": {"layout": "rows", "rows": 10, "cols": 10,
                                              "needing": 30}, "world.steps": 200}),
+    ("jobshop aisles (paths, routes)", "scenarios/jobshop_aisles.yaml", {}),
+    ("jobshop obstacles", "scenarios/jobshop_obstacles.yaml", {}),
+    ("aisles on a 0.01 grid, 50 episodes", "scenarios/jobshop_aisles.yaml",
+     {"world.grid": 0.01, "episodes": 50}),
+    ("path floor, 300 random machines, 40 needing, 20 robots", "scenarios/jobshop_aisles.yaml",
+     {"world.machines": {"layout": "random", "count": 300, "needing": 40},
+      "world.robots": 20}),
 ]
 
 

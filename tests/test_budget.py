@@ -28,6 +28,11 @@ SHOP = {"kind": "robot_assignment"}
     ({**SHOP, "world": {"robots": 10000, "machines": {"layout": "rows", "rows": 100,
                                                       "cols": 100, "needing": 100}}},
      "world.robots"),
+    ({**SHOP, "episodes": 10, "world": {"robots": 10, "cost": "path", "machines": {
+        "layout": "random", "count": 10000, "needing": 3}},
+      "solver": {"controller": "path"}}, "world.grid"),
+    ({**SHOP, "world": {"grid": 0.01, "cost": "path", "machines": {
+        "layout": "random", "count": 50, "needing": 50}}, "episodes": 20000}, "world.grid"),
 ])
 def test_oversized_runs_are_refused_naming_the_field(raw, field, tmp_path, capsys):
     path = tmp_path / "big.yaml"

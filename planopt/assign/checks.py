@@ -17,6 +17,16 @@ SECONDS_PER_STEP = 2e-4          # the Python around each batched step
 SECONDS_PER_DECISION_PAIR = 2e-6
 SECONDS_PER_DECISION = 1e-4
 SECONDS_PER_RUN = 0.2            # set-up: the env, the first draws
+# The shop floor (`planopt bench floor` sets them): Dijkstra per (machine source x grid
+# node), building a grid per node, and the path controller per (episode, step, robot x
+# candidate action x (robots + machines)) and per (episode, step).
+SECONDS_PER_FIELD_NODE = 1.5e-7
+SECONDS_PER_GRID_NODE = 4e-6
+SECONDS_PER_RVO_PAIR = 1.2e-7
+SECONDS_PER_PATH_STEP = 5e-4
+RVO_CANDIDATES = 82
+SECONDS_PER_BETWEEN_PAIR = 1e-7  # task-to-task distances, per (decision, task pair)
+SECONDS_PER_SERVICE_PAIR = 2e-8  # choosing service points, per (machine pair x angle)
 
 
 def estimate(scenario: RobotAssignmentScenario, category: str = "heuristic") -> Estimate:
@@ -33,18 +43,64 @@ def estimate(scenario: RobotAssignmentScenario, category: str = "heuristic") -> 
     step_s = b * pairs * SECONDS_PER_PAIR_STEP + SECONDS_PER_STEP
     decide_s = b * rounds * (n * max(tasks, 1) * SECONDS_PER_DECISION_PAIR
                              + SECONDS_PER_DECISION)
+    floor_bytes, floor_s = _floor_cost(scenario)
+    if floor_s > steps * step_s + decide_s:
+        return Estimate(
+            bytes=state + kept + decisions + floor_bytes + 200e6,
+            memory_field="world.grid", memory_detail=f"path grids of {m:,} machines at"
+            f" resolution {world.grid:g}, {b:,} episodes",
+            seconds=SECONDS_PER_RUN + steps * step_s + decide_s + floor_s,
+            time_field="world.grid", time_detail=f"shortest paths to {m:,} machines and the"
+            f" path controller for {n:,} robots, {b:,} episodes x {steps:,} steps")
     # the batch multiplies everything; robots x entities drive the per-episode state
     memory_field = "episodes" if state < kept + decisions else (
         "world.robots" if n >= m else "world.machines")
     return Estimate(
-        bytes=state + kept + decisions + 200e6,
+        bytes=state + kept + decisions + floor_bytes + 200e6,
         memory_field=memory_field,
         memory_detail=f"{b:,} episodes x {n:,} robots x {n + m:,} robots and machines,"
                       f" {steps + 1:,} steps kept",
-        seconds=SECONDS_PER_RUN + steps * step_s + decide_s,
+        seconds=SECONDS_PER_RUN + steps * step_s + decide_s + floor_s,
         time_field="world.steps" if steps * step_s >= decide_s else "episodes",
         time_detail=f"{b:,} episodes x {steps:,} steps x {pairs:,} robot pairs,"
                     f" {b * rounds:,} assignments")
+
+
+def _floor_cost(scenario: RobotAssignmentScenario) -> tuple[float, float]:
+    """(bytes, seconds) of the path grids and the path controller (0, 0 without them).
+    One grid per distinct machine layout (every episode's for a random layout), with a
+    distance field per machine in the worst case."""
+    import numpy as np
+
+    from planopt.assign.pathgrid import BORDER, SERVICE_ANGLES, SERVICE_REACH
+    from planopt.scenario import ARENA, ROBOT_RADIUS, MachineLayoutSpec
+
+    world, solver = scenario.world, scenario.solver
+    if world.cost != "path" and solver.controller != "path":
+        return 0.0, 0.0
+    b, steps, n, m = scenario.episodes, world.steps, world.robot_count, machine_count(world)
+    tasks = needing_count(world)
+    nodes = (2 * (ARENA + BORDER) / world.grid + 1) ** 2
+    spec = world.machines
+    layouts = b if isinstance(spec, MachineLayoutSpec) and spec.layout == "random" else 1
+    fields = layouts * max(tasks, 1) * nodes             # a field per needing machine
+    seconds = fields * SECONDS_PER_FIELD_NODE + layouts * nodes * SECONDS_PER_GRID_NODE
+    memory = fields * 8.0 + layouts * nodes * 17 * 16.0          # fields, 16-neighbour graph
+    if world.serve == "sequence" and world.cost == "path":
+        # every decision reads the task-to-task distances off the fields
+        rounds = len(decision_steps(steps, solver.reassign_every))
+        seconds += b * rounds * tasks * tasks * SECONDS_PER_BETWEEN_PAIR
+        memory += tasks * tasks * 8.0 * 3
+    # service points: each machine against the machines within reach of its points
+    area = (2 * (ARENA + BORDER)) ** 2
+    near = min(m, m * np.pi * (2 * SERVICE_REACH + 2 * ROBOT_RADIUS) ** 2 / area)
+    seconds += layouts * m * near * SERVICE_ANGLES * SECONDS_PER_SERVICE_PAIR
+    if solver.controller == "path":
+        seconds += steps * b * (n * RVO_CANDIDATES * (n + m) * SECONDS_PER_RVO_PAIR
+                                + SECONDS_PER_PATH_STEP)
+        # candidate x (robot or machine) arrays, a few of them alive at once
+        memory += b * n * (n + m) * RVO_CANDIDATES * 8.0 * 6
+    return memory, seconds
 
 
 def floor_problems(world) -> list[tuple[str, str]]:

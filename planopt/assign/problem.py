@@ -19,9 +19,10 @@ class AssignmentProblem:
     needs nothing, summing to 1 over the needing ones). ``step`` is the env step the
     decision is taken at; ``time_limit`` is seconds per decision. ``travel`` (n, m), if
     given, holds each robot's travel distance to each machine (shortest paths around the
-    floor; inf where none) and replaces the straight line in every cost. ``between`` (m, m)
-    holds machine-to-machine travel distances and ``sequence`` says that every task is to be
-    served, in turn, by routes (``planopt.assign.routing``).
+    floor; inf where none) and replaces the straight line in every cost. ``between``
+    (m_Y, m_Y) holds the travel distances between the tasks (in ``tasks`` order), and
+    ``sequence`` says that every task is to be served, in turn, by routes
+    (``planopt.assign.routing``).
     """
 
     robot_pos: np.ndarray
@@ -55,8 +56,10 @@ class AssignmentProblem:
                 object.__setattr__(self, name, value)
         if self.travel is not None and self.travel.shape != (self.robot_pos.shape[0], m):
             raise ValueError(f"travel must be (n, m), got {self.travel.shape}")
-        if self.between is not None and self.between.shape != (m, m):
-            raise ValueError(f"between must be (m, m), got {self.between.shape}")
+        count = int(self.needs.sum())
+        if self.between is not None and self.between.shape != (count, count):
+            raise ValueError(f"between must be (m_Y, m_Y) over the tasks, got"
+                             f" {self.between.shape}")
         c, tasks = costs.cost_matrix(self.robot_pos, self.machine_pos, self.needs, self.priority,
                                      self.travel)
         c.setflags(write=False)
@@ -85,7 +88,7 @@ class AssignmentProblem:
         else:
             start = np.linalg.norm(self.robot_pos[:, None] - self.machine_pos[None, t], axis=-1)
         if self.between is not None:
-            between = costs.finite_travel(self.between[np.ix_(t, t)])
+            between = costs.finite_travel(self.between)
         else:
             pos = self.machine_pos[t]
             between = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
@@ -127,9 +130,11 @@ def problem_from_env(env, episode: int, time_limit: float = 10.0, grid=None
     robot_pos = env.robot_pos[episode]
     travel = between = None
     if grid is not None:
-        machines = np.arange(env.n_machines)
-        travel = grid.distance(robot_pos, machines)
-        between = grid.between(machines) if env.sequence else None
+        # only the tasks' distances: a field per machine is a Dijkstra run on the grid
+        tasks = np.flatnonzero(needs)
+        travel = np.full((len(robot_pos), env.n_machines), np.inf)
+        travel[:, tasks] = grid.distance(robot_pos, tasks)
+        between = grid.between(tasks) if env.sequence else None
     return AssignmentProblem(robot_pos, env.machine_pos[episode], needs, env.priority[episode],
                              step=env.t, time_limit=time_limit, travel=travel,
                              between=between, sequence=env.sequence)
