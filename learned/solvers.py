@@ -27,6 +27,18 @@ FORMAT = "planopt.learned/1"
 FIELD = "solver.options.checkpoint"
 
 
+def resolve_checkpoint(checkpoint: str | None, default: str) -> Path:
+    """The checkpoint file: the committed ``default`` when none is given; a bare name of a
+    committed one (``att-sched-cost.pt``) when no such path exists from here."""
+    if not checkpoint:
+        return CHECKPOINT_DIR / default
+    path = Path(checkpoint)
+    committed = CHECKPOINT_DIR / path.name
+    if not path.exists() and path.name == checkpoint and committed.is_file():
+        return committed
+    return path
+
+
 def load_checkpoint(path: str | Path, algorithm: str) -> dict[str, Any]:
     """Read a ``policy.pt`` written by ``planopt train``; InputError (exit 2) if it is
     missing, unreadable, of another format or of another algorithm."""
@@ -65,11 +77,12 @@ class _LearnedSolver:
     def __init__(self, checkpoint: str | None = None,
                  decode: Literal["argmax", "hungarian"] | None = None,
                  actor: Literal["policy", "controller"] = "policy"):
-        """``checkpoint``: a policy.pt (default: the committed one); ``decode``: argmax
+        """``checkpoint``: a policy.pt, or the file name of a committed one (default: the
+        committed ``NAME.pt``); ``decode``: argmax
         (paper) or hungarian (conflict-free), default the one it was trained with;
         ``actor``: ``policy`` (the trained actors drive) or ``controller`` (ours: only the
         learned assignment is used, planopt's go-to-goal controller drives)."""
-        self.checkpoint = Path(checkpoint) if checkpoint else CHECKPOINT_DIR / f"{self.name}.pt"
+        self.checkpoint = resolve_checkpoint(checkpoint, f"{self.name}.pt")
         data = load_checkpoint(self.checkpoint, self.name)
         import torch
 
@@ -149,3 +162,49 @@ class MaddpgSolver(_LearnedSolver):
     """Plain MADDPG (paper's comparison): actors without a scheduler, from a checkpoint."""
 
     name = "maddpg"
+
+
+class SizeFreeSolver:
+    """Size-agnostic scheduler (ours): a shared pair scorer for any n x m, Hungarian
+    decoding; planopt's controller drives (``learned/sizefree.py``)."""
+
+    name = "size-free"
+    category = "learned"
+    model = "robot_assignment"
+
+    def __init__(self, checkpoint: str | None = None):
+        """``checkpoint``: a policy.pt of ``planopt train size-free`` (default: the committed
+        one)."""
+        from learned.sizefree import ALGORITHM, SizeFreeConfig, make_scorer
+
+        self.checkpoint = resolve_checkpoint(checkpoint, f"{self.name}.pt")
+        data = load_checkpoint(self.checkpoint, ALGORITHM)
+        config = data.get("config", {})
+        try:
+            config = SizeFreeConfig(**{**config, "robots": tuple(config["robots"]),
+                                       "tasks": tuple(config["tasks"])})
+            self._scorer = make_scorer(config)
+            self._scorer.load_state_dict(data["policy"])
+        except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+            raise InputError(f"checkpoint {self.checkpoint} does not fit this planopt"
+                             f" ({type(exc).__name__}: {exc})", field=FIELD) from None
+        self._scorer.eval()
+        self.trained = data.get("trained", {})
+
+    def plan(self, problem):
+        """Per robot a machine index (-1 = none): the Hungarian argmax of the pair scores."""
+        import torch
+
+        from learned.sizefree import decode, pair_features
+
+        started = time.perf_counter()
+        tasks = problem.tasks
+        if problem.n_tasks == 0 or problem.n_robots == 0:
+            return problem.decision([-1] * problem.n_robots, "optimal", started,
+                                    bound="objective")
+        features = pair_features(problem.robot_pos, problem.machine_pos[tasks],
+                                 problem.priority[tasks])
+        with torch.no_grad():
+            scores = self._scorer(torch.as_tensor(features))[..., 0].numpy()
+        plan = [int(tasks[k]) if k >= 0 else -1 for k in decode(scores.astype(np.float64))]
+        return problem.decision(plan, "heuristic", started)
