@@ -44,11 +44,16 @@ class SizeFreeConfig:
     lr: float = 3e-3
 
 
-def pair_features(robots: np.ndarray, tasks: np.ndarray, priority: np.ndarray) -> np.ndarray:
+def pair_features(robots: np.ndarray, tasks: np.ndarray, priority: np.ndarray,
+                  travel: np.ndarray | None = None) -> np.ndarray:
     """(n, m, FEATURES) float32 for robots (n, 2), task positions (m, 2), priorities (m,):
-    distance, priority / mean priority, the offset task - robot, both positions."""
+    distance, priority / mean priority, the offset task - robot, both positions. ``travel``
+    (n, m), where given (path lengths, or the distance already covered plus the next leg
+    when serving in rounds), is the distance."""
     offset = tasks[None, :, :] - robots[:, None, :]
     dist = np.linalg.norm(offset, axis=-1, keepdims=True)
+    if travel is not None:
+        dist = np.asarray(travel, dtype=float)[..., None]
     relative = priority / max(float(priority.mean()), 1e-12)
     n, m = dist.shape[:2]
     return np.concatenate([dist, np.broadcast_to(relative[None, :, None], (n, m, 1)), offset,

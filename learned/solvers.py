@@ -202,8 +202,11 @@ class SizeFreeSolver:
         if problem.n_tasks == 0 or problem.n_robots == 0:
             return problem.decision([-1] * problem.n_robots, "optimal", started,
                                     bound="objective")
+        # the problem's own travel distances (paths, rounds) where it has them: the cost
+        # matrix every assigner sees
+        travel = problem.task_travel()[0] if problem.travel is not None else None
         features = pair_features(problem.robot_pos, problem.machine_pos[tasks],
-                                 problem.priority[tasks])
+                                 problem.priority[tasks], travel)
         with torch.no_grad():
             scores = self._scorer(torch.as_tensor(features))[..., 0].numpy()
         plan = [int(tasks[k]) if k >= 0 else -1 for k in decode(scores.astype(np.float64))]

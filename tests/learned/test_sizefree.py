@@ -68,3 +68,12 @@ def test_training_refuses_an_existing_folder(tmp_path):
     with pytest.raises(InputError, match="exists"):
         main(["--out", str(tmp_path), "--steps", "1", "--quiet"])
     assert Path(tmp_path).is_dir()
+
+
+def test_it_follows_the_problems_travel_distances_where_given():
+    # the straight lines favour robot 0 -> machine 0, the paths (a wall) the other way
+    robots = np.array([[-0.5, 0.0], [0.5, 0.0]])
+    machines = np.array([[-0.5, 0.5], [0.5, 0.5]])
+    travel = np.array([[3.0, 1.2], [1.2, 3.0]])
+    problem = AssignmentProblem(robots, machines, [True, True], [0.5, 0.5], travel=travel)
+    assert SizeFreeSolver().plan(problem).plan == hungarian_assignment(problem) == [1, 0]
