@@ -27,9 +27,15 @@ scenarios:
     overrides: {steps: 40}
   - scenario: ../jobshop.yaml
     label: jobshop
+    solvers: [hungarian, milp, lp, qp, nearest, priority, routing, att-sched,
+              {name: att-sched, label: "att-sched (cost-aware, ours)",
+               options: {checkpoint: att-sched-cost.pt}},
+              maddpg, size-free]
   - scenario: ../jobshop_large.yaml
     label: jobshop-large
-    exclude: [att-sched, maddpg]  # their checkpoints are trained for 3 robots and 3 tasks
+    # att-sched's and maddpg's checkpoints are trained for 3 robots and 3 tasks; size-free
+    # (one scorer for any shop) runs here with the same checkpoint
+    exclude: [att-sched, maddpg]
   - scenario: ../jobshop_aisles.yaml
     label: jobshop-aisles
     # every task served in sequence; milp and routing stop at the time limit
