@@ -69,3 +69,10 @@ def test_an_address_space_limit_counts_as_the_memory_available(tmp_path):
                           capture_output=True, text=True, preexec_fn=limit, timeout=120)
     assert done.returncode == 2, done.stderr
     assert "world.grid: the run needs about" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_routing_decisions_that_would_search_past_the_limit_are_refused(capsys):
+    path = str(SCENARIO_DIR / "jobshop_aisles.yaml")
+    assert main(["solve", path, "--solver", "routing", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "solver.time_limit: the run would take about" in err and "routing decisions" in err

@@ -44,6 +44,16 @@ def estimate(scenario: RobotAssignmentScenario, category: str = "heuristic") -> 
     decide_s = b * rounds * (n * max(tasks, 1) * SECONDS_PER_DECISION_PAIR
                              + SECONDS_PER_DECISION)
     floor_bytes, floor_s = _floor_cost(scenario)
+    if world.serve == "sequence" and scenario.solver.name == "routing" and tasks:
+        # guided local search runs until its time limit, every decision
+        searched = b * rounds * scenario.solver.time_limit
+        if searched > steps * step_s + decide_s + floor_s:
+            return Estimate(
+                bytes=state + kept + decisions + floor_bytes + 200e6,
+                memory_field="episodes", memory_detail=f"{b:,} episodes",
+                seconds=SECONDS_PER_RUN + steps * step_s + decide_s + floor_s + searched,
+                time_field="solver.time_limit", time_detail=f"{b * rounds:,} routing"
+                f" decisions of {scenario.solver.time_limit:g} s each")
     if floor_s > steps * step_s + decide_s:
         return Estimate(
             bytes=state + kept + decisions + floor_bytes + 200e6,
