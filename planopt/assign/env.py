@@ -277,11 +277,12 @@ class JobShopEnv:
         done = np.full(self.batch, self.t >= self.steps)
         return self.observe(), reward, done, info
 
-    def _geometry(self) -> dict[str, np.ndarray]:
+    def _geometry(self) -> dict[str, Any]:
         """Pairwise offsets and distances of the current positions, batch last:
         ``rr`` (2, n, n, B) p_i - p_j, ``rr_dist`` (n, n, B) with +inf for i = j;
-        ``rm`` (2, n, m, B) robot - machine, ``rm_dist`` (n, m, B). Cached: a step's end
-        state is the next step's start state."""
+        ``rm`` (2, n, m, B) robot - machine, ``rm_dist`` (n, m, B); with obstacles ``floor``,
+        their contact forces and touch counts (``Floor.contact``). Cached: a step's end state
+        is the next step's start state."""
         if self._geo is None:
             pos, mpos = self._pos, self._mpos
             rr = pos[:, :, None, :] - pos[:, None, :, :]
@@ -290,6 +291,9 @@ class JobShopEnv:
             self._geo = {"rr": rr, "rr_dist": np.sqrt(rr[0] * rr[0] + rr[1] * rr[1])
                          + self._self_inf,
                          "rm": rm, "rm_dist": np.sqrt(rm[0] * rm[0] + rm[1] * rm[1])}
+            if self.floor.count:
+                # (fx, fy, touching): the forces of the next step and this step's penalties
+                self._geo["floor"] = self.floor.contact(pos[0], pos[1], ROBOT_RADIUS)
         return self._geo
 
     def _contact_forces(self) -> np.ndarray:
@@ -300,7 +304,7 @@ class JobShopEnv:
             scale = contact_scale(geo["rm_dist"], ROBOT_RADIUS + MACHINE_RADIUS)
             force += np.sum(geo["rm"] * scale, axis=2)
         if self.floor.count:
-            fx, fy, _ = self.floor.contact(self._pos[0], self._pos[1], ROBOT_RADIUS)
+            fx, fy, _ = geo["floor"]
             force += np.stack([fx, fy])
         return force
 
@@ -325,8 +329,7 @@ class JobShopEnv:
         collisions = np.sum((geo["rr_dist"] < 2 * ROBOT_RADIUS) & self._upper, axis=(0, 1))
         obstacle_contacts = np.zeros(self.batch, dtype=int)
         if self.floor.count:
-            obstacle_contacts = self.floor.contact(self._pos[0], self._pos[1],
-                                                   ROBOT_RADIUS)[2].sum(axis=0)
+            obstacle_contacts = geo["floor"][2].sum(axis=0)
         reward = (-distance_term - MACHINE_PENALTY * machine_contacts
                   - COLLISION_PENALTY * collisions - OBSTACLE_PENALTY * obstacle_contacts)
         return reward, {"collisions": collisions, "machine_contacts": machine_contacts,

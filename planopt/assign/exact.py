@@ -154,13 +154,14 @@ class MilpSolver:
         info = {"cp_sat_status": solution.status}
         if not solution.routes and rp.n_tasks:
             if hint is None:
-                return routes_decision(problem, (), "infeasible", started, info=info)
+                return routes_decision(problem, (), "infeasible", started, info=info,
+                                       routing=rp)
             return routes_decision(problem, hint, "time_limit", started, bound=solution.bound,
-                                   info=info)
+                                   info=info, routing=rp)
         status = {"optimal": "optimal", "feasible": "feasible", "infeasible": "infeasible"
                   }.get(solution.status, "time_limit")
         return routes_decision(problem, solution.routes, status, started,
-                               bound=solution.bound, info=info)
+                               bound=solution.bound, info=info, routing=rp)
 
     def _must_columns(self, problem: AssignmentProblem) -> list[int]:
         """Task columns of ``must_serve``; InputError for a machine that needs nothing."""

@@ -124,7 +124,6 @@ def _floor_penalty(floor: Floor, here: np.ndarray, after: np.ndarray, horizon: n
                    ) -> np.ndarray:
     """(B, n, K): the time-to-contact penalty against the obstacles, by checking the
     positions a few steps ahead along each candidate velocity."""
-    penalty = np.zeros(after.shape[:3])
     hit = np.full(after.shape[:3], np.inf)
     for k in range(1, int(HORIZON / DT) + 1, 2):
         ahead = here[:, :, None, :] + after * (k * DT)
@@ -134,8 +133,7 @@ def _floor_penalty(floor: Floor, here: np.ndarray, after: np.ndarray, horizon: n
     now = floor.clearance(here[..., 0], here[..., 1])[..., None]
     inside = now < ROBOT_RADIUS + SAFETY
     hit = np.where(inside & np.isfinite(hit), 0.0, hit)
-    penalty += _penalty(hit, STATIC_WEIGHT, horizon)
-    return penalty
+    return _penalty(hit, STATIC_WEIGHT, horizon)
 
 
 class PathController:

@@ -20,6 +20,7 @@ which is also what the path controller descends.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -225,12 +226,16 @@ class PathGrid:
         index = np.flatnonzero(ok)
         return index[cKDTree(self.points[index]).query(pos)[1]]
 
+    @cached_property
+    def _free_nodes(self) -> tuple[np.ndarray, cKDTree]:
+        """The wall-free nodes' indices and a KD-tree of their points."""
+        index = np.flatnonzero(self.free)
+        return index, cKDTree(self.points[index])
+
     def nearest_free(self, pos: np.ndarray) -> np.ndarray:
         """(P,) index of the wall-free node nearest to each of pos (P, 2)."""
-        if not hasattr(self, "_tree"):
-            self._free_index = np.flatnonzero(self.free)
-            self._tree = cKDTree(self.points[self._free_index])
-        return self._free_index[self._tree.query(pos)[1]]
+        index, tree = self._free_nodes
+        return index[tree.query(pos)[1]]
 
     def between(self, machines) -> np.ndarray:
         """(k, k) travel distance from machine a's centre to machine b's (0 on the diagonal)."""

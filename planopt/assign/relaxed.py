@@ -97,7 +97,8 @@ class LpSolver:
         objective = routing.route_cost(rp, routes)
         gap = abs(objective - bound) / max(abs(bound), 1e-9)
         return routes_decision(problem, routes, "optimal" if gap <= OPTIMAL_GAP else "feasible",
-                               started, bound=min(bound, objective), info={"lp_bound": bound})
+                               started, bound=min(bound, objective), info={"lp_bound": bound},
+                               routing=rp)
 
 
 class QpSolver:

@@ -410,6 +410,16 @@ def rounds_routes(problem: RoutingProblem,
     at most once); each assigned task joins its robot's route. A round that assigns nothing
     routes the cheapest remaining pair instead, so this always ends (after <= k rounds).
     """
+    return rounds_by(problem, lambda travel, left, last: assign(
+        problem.weight[left][None, :] * travel))
+
+
+def rounds_by(problem: RoutingProblem,
+              pick: Callable[[np.ndarray, np.ndarray, np.ndarray], Sequence[int]]) -> Routes:
+    """``rounds_routes`` with the round given as ``pick(travel, left, last)``: travel (n, r)
+    = elapsed_i + the next leg to each remaining task, left (r,) those tasks' columns, last
+    (n,) each robot's last task column (-1: still at its start); it returns per robot a
+    column of ``left`` or -1."""
     n, k = problem.n_robots, problem.n_tasks
     if k and not n:
         raise ValueError("tasks but no robot: no routes exist")
@@ -420,9 +430,10 @@ def rounds_routes(problem: RoutingProblem,
         travel = elapsed[:, None] + np.stack([
             problem.start[i, left] if not route else problem.between[route[-1], left]
             for i, route in enumerate(routes)])
-        cost = problem.weight[left][None, :] * travel
-        pairs = _assigned_pairs(assign(cost), n, left.size)
+        last = np.array([route[-1] if route else -1 for route in routes], dtype=int)
+        pairs = _assigned_pairs(pick(travel, left, last), n, left.size)
         if not pairs:
+            cost = problem.weight[left][None, :] * travel
             pairs = [np.unravel_index(int(np.argmin(cost)), cost.shape)]
         for i, column in pairs:
             routes[i].append(int(left[column]))

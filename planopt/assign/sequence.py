@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from planopt.assign.problem import AssignmentProblem
-from planopt.assign.routing import Routes, RoutingProblem, route_cost
+from planopt.assign.routing import Routes, RoutingProblem, rounds_by, route_cost
 from planopt.solvers import Decision, Status, relative_gap
 
 
@@ -28,57 +28,41 @@ def routing_problem(problem: AssignmentProblem) -> RoutingProblem:
 
 
 def routes_decision(problem: AssignmentProblem, routes: Routes, status: Status, started: float,
-                    bound: float | None = None, info: dict | None = None) -> Decision:
-    """A Decision with plan = machine indices per robot and the evaluator's objective."""
-    objective = route_cost(routing_problem(problem), routes)
+                    bound: float | None = None, info: dict | None = None,
+                    routing: RoutingProblem | None = None) -> Decision:
+    """A Decision with plan = machine indices per robot and the evaluator's objective
+    (``routing``: the problem's ``routing_problem`` where the caller has it already)."""
+    objective = route_cost(routing or routing_problem(problem), routes)
     plan = [[int(problem.tasks[k]) for k in route] for route in routes]
     return Decision(sense="min", objective=objective, status=status, plan=plan, bound=bound,
                     gap=relative_gap(objective, bound), solve_s=time.perf_counter() - started,
                     info=info)
 
 
-def _round_problem(problem: AssignmentProblem, where: np.ndarray, covered: np.ndarray,
-                   waiting: np.ndarray) -> AssignmentProblem:
-    """The next round: robot i stands at task column where[i] (-1: at its start) after
-    covering ``covered[i]``; ``waiting`` (m,) the machines still unrouted."""
-    start, between = problem.task_travel()
-    m = problem.machine_pos.shape[0]
-    travel = np.full((problem.n_robots, m), np.inf)
-    tasks = problem.tasks
-    legs = np.where(where[:, None] >= 0, between[np.maximum(where, 0)], start)  # (n, m_Y)
-    travel[:, tasks] = covered[:, None] + legs
-    pos = np.where(where[:, None] >= 0, problem.machine_pos[tasks[np.maximum(where, 0)]],
-                   problem.robot_pos)
-    return AssignmentProblem(pos, problem.machine_pos, waiting, problem.priority,
-                             step=problem.step, time_limit=problem.time_limit, travel=travel)
-
-
 def rounds_routes(solver, problem: AssignmentProblem) -> Routes:
-    """Routes from a one-task-per-robot ``solver`` applied round after round."""
-    start, between = problem.task_travel()
-    column = {int(j): k for k, j in enumerate(problem.tasks)}
-    routes: list[list[int]] = [[] for _ in range(problem.n_robots)]
-    where = np.full(problem.n_robots, -1)
-    covered = np.zeros(problem.n_robots)
-    waiting = np.array(problem.needs, dtype=bool)
-    while waiting.any():
-        plan = solver.plan(_round_problem(problem, where, covered, waiting)).plan
-        picked = [(i, column[j]) for i, j in enumerate(plan) if j >= 0 and waiting[j]]
-        if not picked:
-            # An assigner that serves nothing would loop for ever: route the cheapest pair.
-            legs = np.where(where[:, None] >= 0, between[np.maximum(where, 0)], start)
-            cost = (covered[:, None] + legs) * problem.priority[problem.tasks][None]
-            cost[:, ~waiting[problem.tasks]] = np.inf
-            i, k = np.unravel_index(np.argmin(cost), cost.shape)
-            picked = [(int(i), int(k))]
-        for i, k in dict(picked).items():
-            if not waiting[problem.tasks[k]]:
-                continue  # two robots named the same task: the first keeps it
-            covered[i] += start[i, k] if where[i] < 0 else between[where[i], k]
-            where[i] = k
-            routes[i].append(k)
-            waiting[problem.tasks[k]] = False
-    return tuple(tuple(r) for r in routes)
+    """Routes from a one-task-per-robot ``solver`` applied round after round
+    (``routing.rounds_by``): each round is an assignment problem whose robots stand at the
+    ends of their routes so far, with travel = distance covered + the next leg."""
+    tasks, n, m = problem.tasks, problem.n_robots, problem.machine_pos.shape[0]
+
+    def pick(travel: np.ndarray, left: np.ndarray, last: np.ndarray) -> list[int]:
+        waiting = np.zeros(m, dtype=bool)
+        waiting[tasks[left]] = True
+        full = np.full((n, m), np.inf)
+        full[:, tasks[left]] = travel
+        pos = np.where(last[:, None] >= 0, problem.machine_pos[tasks[np.maximum(last, 0)]],
+                       problem.robot_pos)
+        plan = solver.plan(AssignmentProblem(
+            pos, problem.machine_pos, waiting, problem.priority, step=problem.step,
+            time_limit=problem.time_limit, travel=full)).plan
+        column = {int(tasks[c]): r for r, c in enumerate(left)}
+        out: list[int] = []
+        for j in plan:  # two robots naming the same task (an argmax): the first keeps it
+            c = column.get(int(j), -1)
+            out.append(c if c not in out else -1)
+        return out
+
+    return rounds_by(routing_problem(problem), pick)
 
 
 def plan_in_sequence(solver, problem: AssignmentProblem) -> Decision:
@@ -136,4 +120,4 @@ class RoutingSolver:
         if rp.n_tasks and not rp.n_robots:
             return routes_decision(problem, (), "infeasible", started)
         solution = heuristic_routes(rp, self.time_limit)
-        return routes_decision(problem, solution.routes, "heuristic", started)
+        return routes_decision(problem, solution.routes, "heuristic", started, routing=rp)
