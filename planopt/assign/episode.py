@@ -106,7 +106,10 @@ def _assign_round(solver: Solver, env: JobShopEnv, t: int, time_limit: float, ta
         problem = problem_from_env(env, e, time_limit, None if grids is None else grids[e])
         if problem.sequence:
             decision = plan_in_sequence(solver, problem)
-            tally.record_decision(e, t, decision.objective, reference_bound(problem),
+            # lp has computed the reference bound for its own decision already
+            reference = (decision.info or {}).get("lp_bound")
+            tally.record_decision(e, t, decision.objective,
+                                  reference_bound(problem) if reference is None else reference,
                                   optimal=decision.status == "optimal")
         else:
             decision = solver.plan(problem)
