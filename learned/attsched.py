@@ -268,8 +268,9 @@ class AttentionScheduler(nn.Module):
         """qu_ij / sqrt(d_q): robots (B, n, 2), tasks (B, M, 3) -> (B, n, M)."""
         q = self.query(self.robot_encoder(robots))  # (B, n, d_q)
         k = self.key(self.task_encoder(tasks))  # (B, M, d_q)
-        qh = q[:, :, None, :] * k[:, None, :, :]  # (B, n, M, d_q), eq. 5
-        return self.weight(qh).squeeze(-1) / math.sqrt(self.query_units)
+        # eq. 5, W (q_i ⊙ k_j) = (q_i ⊙ W) . k_j: one batched matmul, no (B, n, M, d_q) product
+        return torch.matmul(q * self.weight.weight[0], k.transpose(1, 2)) / math.sqrt(
+            self.query_units)
 
     def forward(self, robots: torch.Tensor, tasks: torch.Tensor) -> torch.Tensor:
         """δ (B, n, M): each robot's attention over the tasks, rows sum to 1 (eq. 6)."""
@@ -334,15 +335,15 @@ def min_cost_assignment(cost: np.ndarray) -> np.ndarray:
     return out
 
 
-def decode(delta: torch.Tensor, how: str) -> torch.Tensor:
-    """Tasks from δ (B, n, M) -> (B, n) long. ``argmax``: per robot (paper); ``hungarian``:
-    the conflict-free assignment minimising sum -log δ_ij, robots left without a task
-    (n > M) keep their argmax."""
-    best = delta.argmax(dim=-1)
+def decode(logits: torch.Tensor, how: str) -> torch.Tensor:
+    """Tasks from the scheduler's logits (B, n, M) (δ = their softmax) -> (B, n) long.
+    ``argmax``: per robot (paper); ``hungarian``: the conflict-free assignment minimising
+    sum -log δ_ij, robots left without a task (n > M) keep their argmax."""
+    best = logits.argmax(dim=-1)  # the argmax of δ: softmax keeps the order
     if how == "argmax":
         return best
-    cost = -torch.log(delta.detach().clamp_min(1e-12)).cpu().numpy().astype(np.float64)
-    chosen = min_cost_assignment(cost)
+    log_delta = torch.log_softmax(logits.detach(), dim=-1).clamp_min(math.log(1e-12))
+    chosen = min_cost_assignment(-log_delta.cpu().numpy().astype(np.float64))
     chosen = torch.as_tensor(chosen, dtype=torch.long)
     return torch.where(chosen >= 0, chosen, best)
 
@@ -510,7 +511,7 @@ class Learner:
             return torch.zeros(obs.shape[:2], dtype=torch.long)
         robots, tasks, _ = self.split(obs)
         with torch.no_grad():
-            return decode(self.scheduler(robots, tasks), how or self.config.decode)
+            return decode(self.scheduler.logits(robots, tasks), how or self.config.decode)
 
     def actor_input(self, obs: torch.Tensor, assigned: torch.Tensor) -> torch.Tensor:
         """obs (B, n, d), assigned (B, n) -> actor input (n, B, d [+ 3]), with T_i^sch."""
@@ -541,7 +542,7 @@ class Learner:
         robots, tasks, _ = self.split(obs)
         if assigned is None:
             with torch.no_grad():
-                assigned = decode(self.scheduler(robots, tasks), self.config.decode)
+                assigned = decode(self.scheduler.logits(robots, tasks), self.config.decode)
         return scheduled_features(robots, tasks, assigned)
 
     def update(self, stats: UpdateStats) -> None:

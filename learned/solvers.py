@@ -128,7 +128,7 @@ class _LearnedSolver:
         from learned.attsched import decode
 
         with torch.no_grad():
-            chosen = decode(self._learner.scheduler(robots, tasks), self.decode)[0].numpy()
+            chosen = decode(self._learner.scheduler.logits(robots, tasks), self.decode)[0].numpy()
         return problem.decision(problem.tasks[chosen], "heuristic", started,
                                 info={"decode": self.decode})
 

@@ -2,6 +2,8 @@
 # Set up planopt in ./.venv (idempotent): the CPU build of torch first where this machine
 # has it on disk, so that the `torch>=2.3` requirement does not pull a CUDA build of
 # several GB, then planopt itself with the learned and test extras.
+# --bench also installs what `planopt bench env` and `bench train` compare against (VMAS,
+# BenchMARL).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
@@ -19,3 +21,9 @@ fi
 # test); where Ray cannot be installed, without it: that test then skips.
 "${PIP[@]}" install -e ".[learned,test,ray]" \
   || { echo "setup.sh: installing without Ray" >&2; "${PIP[@]}" install -e ".[learned,test]"; }
+if [ "${1:-}" = "--bench" ]; then
+  "${PIP[@]}" install -e ".[learned,test,bench]"
+  # BenchMARL without its dependencies: its torchvision requirement (video logging, which the
+  # benchmark does not use) would pull a CUDA build of torch; the rest came with [bench].
+  "${PIP[@]}" install --no-deps "benchmarl==1.5.2"
+fi

@@ -21,6 +21,7 @@ BENCH = Path(__file__).resolve().parents[1] / "bench"
     ["routing.py", "--instances", "1", "--robots", "3", "--tasks", "8", "--heuristic-limit",
      "0.2", "--exact-limit", "0.5", "--tiny", "1"],
     ["floor.py", "--repeats", "1", "--episodes", "2", "--seeds", "0"],
+    ["train.py", "--iterations", "1"],
 ], ids=lambda a: a[0])
 def test_benchmark_runs(args):
     done = subprocess.run([sys.executable, str(BENCH / args[0]), *args[1:]],

@@ -63,8 +63,9 @@ def test_paper_loss_is_eq_8():
 
 def test_hungarian_decoding_is_conflict_free_and_argmax_is_per_robot():
     delta = torch.tensor([[[0.6, 0.3, 0.1], [0.7, 0.2, 0.1], [0.5, 0.1, 0.4]]])
-    assert decode(delta, "argmax").tolist() == [[0, 0, 0]]
-    chosen = decode(delta, "hungarian")[0].tolist()
+    logits = torch.log(delta) + torch.tensor([[[3.0], [-1.0], [0.5]]])  # softmax is delta
+    assert decode(logits, "argmax").tolist() == [[0, 0, 0]]
+    chosen = decode(logits, "hungarian")[0].tolist()
     assert sorted(chosen) == [0, 1, 2]
     # the assignment maximising the product of the chosen weights
     assert chosen == [1, 0, 2]
@@ -92,3 +93,14 @@ def test_min_cost_assignment_leaves_surplus_robots_idle():
     chosen = min_cost_assignment(cost)[0]
     assert sorted(chosen.tolist()) == [-1, 0, 1]
     assert chosen[1] == 1 and chosen[2] == 0
+
+
+def test_logits_are_eq_5_and_6():
+    torch.manual_seed(0)
+    scheduler = AttentionScheduler(encoder_units=8, query_units=4)
+    robots, tasks = torch.rand(5, 3, 2), torch.rand(5, 4, 3)
+    q = scheduler.query(scheduler.robot_encoder(robots))
+    k = scheduler.key(scheduler.task_encoder(tasks))
+    explicit = scheduler.weight(q[:, :, None, :] * k[:, None, :, :]).squeeze(-1) / 2.0
+    assert torch.allclose(scheduler.logits(robots, tasks), explicit, atol=1e-6)
+    assert torch.allclose(scheduler(robots, tasks), torch.softmax(explicit, -1), atol=1e-6)
