@@ -115,6 +115,12 @@ class Config:
     """How δ becomes tasks while training and acting: ``argmax`` per robot (the paper;
     two robots may get one task) or ``hungarian``, the conflict-free assignment
     minimising sum -log δ_ij (ours; robots left without a task keep their argmax)."""
+    actor_reward: Literal["team", "task"] = "team"
+    """What each robot's critic learns. ``team``: the env's team reward, the same for every
+    robot (the paper; MPE's shared reward). ``task`` (ours, att-sched only): the robot's own
+    part of the cost (``JobShopEnv.robot_rewards``), the weighted distance to the task the
+    scheduler gave it plus its own contacts, so that a critic's signal is what its actor
+    changes (credit assignment)."""
     eval_every: int = 2_500
     """Training episodes between evaluations (and CSV rows)."""
     eval_episodes: int = 200
@@ -141,6 +147,11 @@ class Config:
         if self.scheduler_loss not in ("paper", "cost", "optimal"):
             problems.append("scheduler_loss must be paper, cost or optimal, got"
                             f" {self.scheduler_loss!r}")
+        if self.actor_reward not in ("team", "task"):
+            problems.append(f"actor_reward must be team or task, got {self.actor_reward!r}")
+        elif self.actor_reward == "task" and self.algorithm != "att-sched":
+            problems.append("actor_reward task needs the scheduler's tasks: algorithm"
+                            " att-sched")
         if self.cost_temperature <= 0:
             problems.append(f"cost_temperature must be > 0, got {self.cost_temperature}")
         if self.decode not in ("argmax", "hungarian"):
@@ -386,13 +397,14 @@ def split_obs(obs: torch.Tensor, n_machines: int, n_tasks: int
 class ReplayBuffer:
     """A ring buffer of transitions: float32 tensors with a leading capacity axis.
 
-    Per transition: obs (n, d), action (n, 2), reward () (the team's), next_obs (n, d),
+    Per transition: obs (n, d), action (n, 2), reward () (the team's), robot_reward (n,)
+    (each robot's own, ``actor_reward: task``; zeros otherwise), next_obs (n, d),
     assigned (n,) long (the scheduler's tasks when the action was taken; zeros for plain
     MADDPG). The scheduler's inputs are read back from the observations (``split_obs``)."""
 
     def __init__(self, capacity: int, n: int, obs_dim: int):
         shapes = {"obs": (n, obs_dim), "action": (n, ACTION_DIM), "reward": (),
-                  "next_obs": (n, obs_dim)}
+                  "robot_reward": (n,), "next_obs": (n, obs_dim)}
         self.capacity = capacity
         self.data = {k: torch.zeros((capacity, *s)) for k, s in shapes.items()}
         self.data["assigned"] = torch.zeros((capacity, n), dtype=torch.long)
@@ -581,7 +593,9 @@ class Learner:
                 [b["next_obs"], next_sched], -1)
             next_action = torch.tanh(self.target_actor(next_in.transpose(0, 1))).transpose(0, 1)
             next_x = self._critic_input(b["next_obs"], next_action, next_sched)
-            target = b["reward"][None, :, None] + cfg.gamma * self.target_critic(
+            reward = (b["robot_reward"].T[:, :, None] if cfg.actor_reward == "task"
+                      else b["reward"][None, :, None])  # (n or 1, B, 1)
+            target = reward + cfg.gamma * self.target_critic(
                 next_x.expand(n, -1, -1))  # (n, B, 1)
         # The critic sees the tasks that were scheduled when the actions were taken.
         sched = self._sched_features(b["obs"], b["assigned"]) if use_sched else None
@@ -724,10 +738,14 @@ def collect_iteration(learner: Learner, env, iteration: int, episodes_done: int,
         assigned = learner.schedule(obs)  # the paper's δ^t: reassigned every step
         action = learner.act(obs, assigned, rate, cfg.action_noise)
         next_obs, reward, _, _ = env.step(action.numpy().astype(np.float64))
-        next_obs = _obs(next_obs)
+        transition = {"obs": obs, "action": action, "reward": _obs(reward),
+                      "next_obs": _obs(next_obs), "assigned": assigned}
+        if cfg.actor_reward == "task":
+            machine = torch.gather(learner.split(obs)[2], 1, assigned).numpy()
+            transition["robot_reward"] = _obs(env.robot_rewards(machine))
+        next_obs = transition["next_obs"]
         returns += reward
-        learner.buffer.add({"obs": obs, "action": action, "reward": _obs(reward),
-                            "next_obs": next_obs, "assigned": assigned})
+        learner.buffer.add(transition)
         obs = next_obs
         if learner.buffer.size >= max(cfg.learning_starts, cfg.batch_size):
             learner.update_credit += env.batch / cfg.update_every

@@ -335,6 +335,26 @@ class JobShopEnv:
         return reward, {"collisions": collisions, "machine_contacts": machine_contacts,
                         "obstacle_contacts": obstacle_contacts}
 
+    def robot_rewards(self, machine: np.ndarray) -> np.ndarray:
+        """(B, n) each robot's share of the current state's cost, with ``machine`` (B, n) the
+        machine each robot is sent to: -(1 + kappa p_j) d_ij to its own machine j, minus
+        its own contacts (2 per non-needing machine, 2 per obstacle, 1 per other robot
+        touching it). A robot's terms of the team reward, credited to the robot (the team
+        reward charges each needing machine's nearest robot and each pair once)."""
+        geo = self._geometry()
+        dist = geo["rm_dist"]                                                   # (n, m, B)
+        b = np.arange(self.batch)
+        rows = np.arange(self.n_robots)[:, None]
+        picked = machine.T                                                      # (n, B)
+        weight = 1.0 + self.priority_weight * self._priority[picked, b[None, :]]
+        own = weight * dist[rows, picked, b[None, :]]
+        touching = (dist < ROBOT_RADIUS + MACHINE_RADIUS) & ~self._needs[None]
+        collisions = (geo["rr_dist"] < 2 * ROBOT_RADIUS).sum(axis=1)
+        cost = own + MACHINE_PENALTY * touching.sum(axis=1) + COLLISION_PENALTY * collisions
+        if self.floor.count:
+            cost = cost + OBSTACLE_PENALTY * geo["floor"][2]
+        return -cost.T
+
     # ------------------------------------------------------------------ observe
 
     def observe(self) -> np.ndarray:

@@ -135,6 +135,35 @@ def test_robot_collision_penalty_counts_pairs():
     assert info["collisions"][0] == 3  # all three pairs are within 0.3
 
 
+def test_robot_rewards_by_hand():
+    machines = [MachineSpec(pos=(0.0, 0.0), needs=True, priority=0.25),
+                MachineSpec(pos=(0.8, 0.0), needs=True, priority=0.75),
+                MachineSpec(pos=(-0.8, 0.0), needs=False)]
+    robots = [(0.0, 0.5), (0.0, -0.5), (-0.75, 0.0), (-0.75, 0.1)]
+    world = AssignWorldSpec(robots=robots, machines=machines, priority_weight=2.0,
+                            machines_collide=False)
+    env = JobShopEnv(world)
+    env.reset()
+    env.step(np.zeros((1, 4, 2)))
+    # robot 0 to machine 1, robot 1 to machine 0, robots 2 and 3 (touching each other, both
+    # touching the non-needing machine 2) to machine 0
+    got = env.robot_rewards(np.array([[1, 0, 0, 0]]))[0]
+    w = 1 + 2.0 * np.array([0.25, 0.75])
+    expected = [-w[1] * np.hypot(0.8, 0.5), -w[0] * 0.5, -w[0] * 0.75 - 2 - 1,
+                -w[0] * np.hypot(0.75, 0.1) - 2 - 1]
+    assert got == pytest.approx(expected)
+
+
+def test_robot_rewards_sum_to_the_team_reward_of_one_robot_per_task():
+    world = AssignWorldSpec(robots=[(0.3, 0.2), (-0.4, -0.1)], machines_collide=False,
+                            machines=[MachineSpec(pos=(0.5, 0.5), needs=True, priority=0.6),
+                                      MachineSpec(pos=(-0.5, -0.5), needs=True, priority=0.4)])
+    env = JobShopEnv(world)
+    env.reset()
+    _, reward, _, _ = env.step(np.zeros((1, 2, 2)))
+    assert env.robot_rewards(np.array([[0, 1]]))[0].sum() == pytest.approx(reward[0])
+
+
 def test_batched_episodes_step_as_if_alone():
     world = AssignWorldSpec(machines=MachineLayoutSpec(layout="random", count=5, needing=2))
     batched = JobShopEnv(world, batch=4, seed=11)

@@ -45,6 +45,21 @@ def test_one_training_iteration_runs(algorithm):
                                                       strict=True))
 
 
+def test_task_reward_trains_each_critic_on_its_robots_own_reward():
+    config = tiny("att-sched", actor_reward="task")
+    env = JobShopEnv(WORLD, batch=config.n_envs)
+    learner = Learner(config, Dims.of_env(env))
+    stats = UpdateStats()
+    collect_iteration(learner, env, 0, 0, stats)
+    size = learner.buffer.size
+    own = learner.buffer.data["robot_reward"][:size]
+    team = learner.buffer.data["reward"][:size]
+    assert stats.updates > 0 and np.isfinite(stats.critic_loss)
+    assert (own < 0).all() and not torch.allclose(own.sum(1), team)
+    with pytest.raises(ValueError, match="actor_reward task"):
+        tiny("maddpg", actor_reward="task")
+
+
 @pytest.mark.parametrize("algorithm,solver_cls", [("att-sched", AttSchedSolver),
                                                   ("maddpg", MaddpgSolver)])
 def test_save_load_act_gives_the_same_actions(tmp_path, algorithm, solver_cls):
