@@ -26,12 +26,25 @@ from planopt.results import save_figure
 
 VARIANT_LABELS = {"att-sched": "Att-Sched (paper: eq. 8 loss, argmax)",
                   "maddpg": "MADDPG (paper's baseline)",
-                  "att-sched-cost4": "Att-Sched, cost-aware loss + Hungarian decoding (ours)"}
+                  "att-sched-cost4": "Att-Sched, cost-aware loss + Hungarian decoding (ours)",
+                  "att-sched-task": "Att-Sched, cost-aware + Hungarian, task reward (ours)"}
+
+
+def run_decode(log: Path) -> str:
+    """The decoding a run trained with, from its config.json (beside a run folder's
+    ``log.csv``, or ``<name>.config.json`` beside a copied log); ``argmax`` if none."""
+    config = log.parent / "config.json" if log.name == "log.csv" else \
+        log.with_suffix(".config.json")
+    try:
+        return json.loads(config.read_text())["config"].get("decode", "argmax")
+    except (OSError, ValueError, KeyError, AttributeError):
+        return "argmax"
 
 
 def read_runs(runs: Path) -> dict[str, dict[int, list[dict[str, float]]]]:
     """variant -> seed -> log rows (numbers; blanks as NaN), from run folders
-    (``<variant>-seed<k>/log.csv``) or copied logs (``<variant>-seed<k>.csv``)."""
+    (``<variant>-seed<k>/log.csv``) or copied logs (``<variant>-seed<k>.csv``). Each row's
+    ``return`` is the evaluation return under the decoding the run trained with."""
     out: dict[str, dict[int, list[dict[str, float]]]] = {}
     logs = [(p, p.parent.name) for p in runs.glob("*-seed*/log.csv")]
     logs += [(p, p.stem) for p in runs.glob("*-seed*.csv")]
@@ -40,6 +53,9 @@ def read_runs(runs: Path) -> dict[str, dict[int, list[dict[str, float]]]]:
         if not match:
             continue
         rows = read_log(log)
+        column = "eval_return_hungarian" if run_decode(log) == "hungarian" else "eval_return"
+        for row in rows:
+            row["return"] = row[column]
         out.setdefault(match[1], {})[int(match[2])] = rows
     return out
 
@@ -85,6 +101,37 @@ def _variant_summary(seeds: list[int], rows: list[list[dict]], episodes: np.ndar
     return summary
 
 
+FINAL_EVALUATIONS = 4  # a run's final level: the mean of its last 4 evaluations
+
+
+def final_levels(by_seed: dict[int, list[dict]]) -> np.ndarray:
+    """(seeds,) each run's mean return over its last ``FINAL_EVALUATIONS`` evaluations."""
+    return np.array([np.mean([row["return"] for row in rows[-FINAL_EVALUATIONS:]])
+                     for _, rows in sorted(by_seed.items())])
+
+
+def versus(data: dict, baseline: str) -> dict:
+    """Each variant's final level minus the baseline's: the difference of the means over
+    seeds and its 95 % Welch interval (independent runs, unequal variances)."""
+    from scipy.stats import ttest_ind
+
+    if baseline not in data:
+        return {}
+    base = final_levels(data[baseline])
+    out = {}
+    for variant, by_seed in sorted(data.items()):
+        if variant == baseline:
+            continue
+        level = final_levels(by_seed)
+        entry = {"difference": float(level.mean() - base.mean()),
+                 "final_level": float(level.mean()), "baseline_level": float(base.mean())}
+        if len(level) > 1 and len(base) > 1:
+            ci = ttest_ind(level, base, equal_var=False).confidence_interval(0.95)
+            entry.update({"ci95_low": float(ci.low), "ci95_high": float(ci.high)})
+        out[variant] = entry
+    return out
+
+
 def curves(runs: Path, out: Path) -> dict:
     import matplotlib
 
@@ -98,12 +145,13 @@ def curves(runs: Path, out: Path) -> dict:
         length = min(len(r) for r in by_seed.values())
         rows = [r[:length] for _, r in sorted(by_seed.items())]
         episodes = np.array([row["episodes"] for row in rows[0]])
-        returns = np.array([[row["eval_return"] for row in r] for r in rows])
+        returns = np.array([[row["return"] for row in r] for r in rows])
         mean, half = mean_band(returns)
         label = VARIANT_LABELS.get(variant, variant) + f" ({len(rows)} seeds)"
         ax.plot(episodes, mean, label=label)
         ax.fill_between(episodes, mean - half, mean + half, alpha=0.25)
         summary[variant] = _variant_summary(sorted(by_seed), rows, episodes, mean, half)
+    summary["versus_maddpg"] = versus(data, "maddpg")
     reference = hungarian_reference()
     ax.axhline(reference, color="k", ls="--", lw=1,
                label=f"hungarian + go-to-goal controller, same episodes ({reference:.1f})")

@@ -8,7 +8,8 @@ description: >-
   UAV collaborative search (IM-CSPH) on the README's 50x50 gray area and on a small map
   where the exhaustive oracle `enumerate` can run, and robot-task assignment in the
   Att-Sched job shop (3 robots, 6 machines, 3 needing), a larger shop (10 robots, 15
-  tasks, reassigned every 10 steps), and two shop floors where every task is served in
+  tasks, reassigned every 10 steps), the paper's shop with a wall and two pillars (where
+  the learned actors trained too), and two shop floors where every task is served in
   sequence along shortest paths: the large shop with aisles, and a floor with a wall and
   pillars. Every solver is scored by the same evaluator.
 seeds: 5
@@ -30,7 +31,16 @@ scenarios:
     solvers: [hungarian, milp, lp, qp, nearest, priority, routing, att-sched,
               {name: att-sched, label: "att-sched (cost-aware, ours)",
                options: {checkpoint: att-sched-cost.pt}},
+              {name: att-sched, label: "att-sched (cost-aware, task reward, ours)",
+               options: {checkpoint: att-sched-task.pt}},
               maddpg, size-free]
+  - scenario: ../jobshop_pillars.yaml
+    label: jobshop-pillars
+    # the paper's shop with a wall and two pillars; the learned actors trained on this floor
+    solvers: [hungarian, milp, lp, qp, nearest, priority, routing,
+              {name: att-sched, label: "att-sched (trained on this floor, ours)",
+               options: {checkpoint: att-sched-pillars.pt}},
+              size-free]
   - scenario: ../jobshop_large.yaml
     label: jobshop-large
     # att-sched's and maddpg's checkpoints are trained for 3 robots and 3 tasks; size-free
@@ -50,5 +60,9 @@ training:                         # planopt train's logs (its log.csv), one per 
     logs: "../../../reports/training/logs/att-sched-seed*.csv"
   - label: "Att-Sched, cost-aware loss + Hungarian decoding (ours)"
     logs: "../../../reports/training/logs/att-sched-cost4-seed*.csv"
+    y: eval_return_hungarian      # evaluated with the decoding it trained with
+  - label: "Att-Sched, cost-aware + Hungarian, task reward (ours)"
+    logs: "../../../reports/training/logs/att-sched-task-seed*.csv"
+    y: eval_return_hungarian
   - label: "MADDPG (the paper's baseline)"
     logs: "../../../reports/training/logs/maddpg-seed*.csv"
