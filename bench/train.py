@@ -98,12 +98,14 @@ def benchmarl_maddpg(iterations: int, threads: int) -> tuple[float, int] | None:
 
 def row(name: str, seconds: float, updates: int, iterations: int,
         rollout_per_step: float | None) -> list[str]:
+    """A table row; the per-update and Table-1 columns only where rollouts were timed alone."""
     steps = ENVS * STEPS * iterations
-    per_update = (seconds - (rollout_per_step or 0.0) * steps) / max(updates, 1)
-    table1 = (f"{TABLE1_STEPS * rollout_per_step + TABLE1_UPDATES * per_update:.0f}"
-              if rollout_per_step is not None else "-")
-    return [name, f"{steps:,}", f"{updates:,}", f"{seconds:.1f}", f"{steps / seconds:,.0f}",
-            f"{1e3 * per_update:.1f}" if rollout_per_step is not None else "-", table1]
+    cells = [name, f"{steps:,}", f"{updates:,}", f"{seconds:.1f}", f"{steps / seconds:,.0f}"]
+    if rollout_per_step is None:
+        return cells + ["-", "-"]
+    per_update = (seconds - rollout_per_step * steps) / max(updates, 1)
+    table1 = TABLE1_STEPS * rollout_per_step + TABLE1_UPDATES * per_update
+    return cells + [f"{1e3 * per_update:.1f}", f"{table1:.0f}"]
 
 
 def main(argv: list[str] | None = None) -> None:

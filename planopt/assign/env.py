@@ -136,7 +136,6 @@ class JobShopEnv:
         self._geo: dict[str, np.ndarray] | None = None
         # +inf on the diagonal keeps a robot from pushing or touching itself.
         self._self_inf = np.where(np.eye(n, dtype=bool), np.inf, 0.0)[:, :, None]
-        self._upper = np.triu(np.ones((n, n), dtype=bool), k=1)[:, :, None]
         self._others = np.array([[j for j in range(n) if j != i] for i in range(n)],
                                 dtype=int).reshape(n, n - 1)
         self._started = False
@@ -308,6 +307,13 @@ class JobShopEnv:
             force += np.stack([fx, fy])
         return force
 
+    def _contacts(self) -> tuple[np.ndarray, np.ndarray]:
+        """(n, B) each robot's contacts on the current positions: with non-needing machines,
+        and with other robots (centres closer than the two radii)."""
+        geo = self._geometry()
+        touching = (geo["rm_dist"] < ROBOT_RADIUS + MACHINE_RADIUS) & ~self._needs[None]
+        return touching.sum(axis=1), (geo["rr_dist"] < 2 * ROBOT_RADIUS).sum(axis=1)
+
     def _reward(self) -> tuple[np.ndarray, dict]:
         """Team reward (B,) of the current state (docs/design.md §4.1) and the contact counts."""
         geo = self._geometry()
@@ -324,9 +330,9 @@ class JobShopEnv:
             weighted = np.where(waiting, weight * dist, np.inf)
             nearest = weighted.min(axis=1)                                      # (n, B)
             distance_term = np.where(np.isfinite(nearest), nearest, 0.0).sum(axis=0)
-        touching = dist < ROBOT_RADIUS + MACHINE_RADIUS
-        machine_contacts = np.sum(touching & ~self._needs, axis=(0, 1))
-        collisions = np.sum((geo["rr_dist"] < 2 * ROBOT_RADIUS) & self._upper, axis=(0, 1))
+        robot_machine, robot_robot = self._contacts()
+        machine_contacts = robot_machine.sum(axis=0)
+        collisions = robot_robot.sum(axis=0) // 2  # each touching pair counted by both robots
         obstacle_contacts = np.zeros(self.batch, dtype=int)
         if self.floor.count:
             obstacle_contacts = geo["floor"][2].sum(axis=0)
@@ -348,9 +354,8 @@ class JobShopEnv:
         picked = machine.T                                                      # (n, B)
         weight = 1.0 + self.priority_weight * self._priority[picked, b[None, :]]
         own = weight * dist[rows, picked, b[None, :]]
-        touching = (dist < ROBOT_RADIUS + MACHINE_RADIUS) & ~self._needs[None]
-        collisions = (geo["rr_dist"] < 2 * ROBOT_RADIUS).sum(axis=1)
-        cost = own + MACHINE_PENALTY * touching.sum(axis=1) + COLLISION_PENALTY * collisions
+        robot_machine, robot_robot = self._contacts()
+        cost = own + MACHINE_PENALTY * robot_machine + COLLISION_PENALTY * robot_robot
         if self.floor.count:
             cost = cost + OBSTACLE_PENALTY * geo["floor"][2]
         return -cost.T
