@@ -14,6 +14,7 @@ BENCH = Path(__file__).resolve().parents[1] / "bench"
     ["compare_search.py", "--seeds", "2", "--solvers", "greedy,random", "--jobs", "1",
      "--set", "steps=3"],
     ["milp_vs_greedy.py", "--seeds", "1", "--steps", "2"],
+    ["search_diagnosis.py", "--seeds", "1", "--jobs", "1", "--set", "steps=5"],
     ["cpsat_builder.py", "--windows", "1"],
     ["assign.py", "--repeats", "1", "--size", "5"],
     ["env.py", "--repeats", "1", "--steps", "3"],

@@ -33,5 +33,8 @@ objective:
     suspect_factor: 10.0
     # hand-offs to the optical UAVs only (the schema's default): radars holding suspects in
     # the gray area make risky looks (on seeds 30-89: 3.75 false alarms against 3.47)
-    w_false_alarm: 1000.0        # matters only where one false positive would declare
+    # charge per expected false alarm of a risky look (one false positive would declare on
+    # the world's map). On seeds 0-89: 1000 -> 5.50 captured / 3.34 false alarms, 3000 ->
+    # 5.50 / 3.24, 5000 -> 5.40 / 3.08, 10000 -> 5.44 / 2.89, 20000 -> 5.16 / 2.63
+    w_false_alarm: 10000.0
 solver: {name: greedy, horizon: 4, time_limit: 2.0, belief: calibrated, options: {}}

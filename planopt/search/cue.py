@@ -187,6 +187,7 @@ def plan_handoff(suspects: Suspects, uav_xy: np.ndarray, uav_heading: np.ndarray
                  "pairs": [[int(i), int(suspect[i])] for i in agents if suspect[i] >= 0],
                  "steps": [int(steps[i]) for i in agents if suspect[i] >= 0],
                  "mass": [float(suspects.mass[suspect[i]]) for i in agents if suspect[i] >= 0],
+                 "cells": [suspects.xy[suspect[i]].tolist() for i in agents if suspect[i] >= 0],
                  "solve_s": result.solve_s})
     return Handoff(suspects, suspect, weight, steps, info)
 
