@@ -52,6 +52,34 @@ def box_sum(values: np.ndarray, radius: int) -> np.ndarray:
     return c[w:, w:] - c[:-w, w:] - c[w:, :-w] + c[:-w, :-w]
 
 
+def _reached_at(max_turn_deg: int, h0: int, extent: int) -> np.ndarray:
+    """(S, S) int: the fewest turn-limited steps after which a UAV leaving the origin with
+    heading h0 stands on each offset (BFS over position and heading; ``_FAR``: never)."""
+    size = 2 * extent + 1
+    changes = heading_changes(max_turn_deg)
+    at = np.full((size, size), _FAR, dtype=np.int32)
+    at[extent, extent] = 0
+    frontier = np.zeros((8, size, size), dtype=bool)
+    frontier[h0, extent, extent] = True
+    seen = frontier.copy()
+    step = 0
+    while frontier.any():
+        step += 1
+        nxt = np.zeros_like(frontier)
+        for h in np.flatnonzero(frontier.any(axis=(1, 2))):
+            for d in changes:
+                h2 = (h + d) % 8
+                dx, dy = HEADINGS[h2]
+                src = frontier[h, max(0, -dy):size - max(0, dy), max(0, -dx):size - max(0, dx)]
+                nxt[h2, max(0, dy):size - max(0, -dy), max(0, dx):size - max(0, -dx)] |= src
+        nxt &= ~seen
+        seen |= nxt
+        reached = nxt.any(axis=0) & (at == _FAR)
+        at[reached] = step
+        frontier = nxt
+    return at
+
+
 @lru_cache(maxsize=32)
 def reach_table(max_turn_deg: int, radius: int, extent: int) -> np.ndarray:
     """(8, S, S) int, S = 2 extent + 1: [h, E + dy, E + dx] is the fewest turn-limited steps
@@ -59,30 +87,15 @@ def reach_table(max_turn_deg: int, radius: int, extent: int) -> np.ndarray:
     footprint of ``radius`` (0 if it already has). Grid edges are ignored (a translation-
     invariant estimate); offsets it cannot reach within the table are ``_FAR``."""
     size = 2 * extent + 1
-    changes = heading_changes(max_turn_deg)
     out = np.full((8, size, size), _FAR, dtype=np.int32)
-    for h0 in range(8):
-        at = np.full((size, size), _FAR, dtype=np.int32)
-        at[extent, extent] = 0
-        frontier = np.zeros((8, size, size), dtype=bool)
-        frontier[h0, extent, extent] = True
-        seen = frontier.copy()
-        step = 0
-        while frontier.any():
-            step += 1
-            nxt = np.zeros_like(frontier)
-            for h in np.flatnonzero(frontier.any(axis=(1, 2))):
-                for d in changes:
-                    h2 = (h + d) % 8
-                    dx, dy = HEADINGS[h2]
-                    src = frontier[h, max(0, -dy):size - max(0, dy), max(0, -dx):size - max(0, dx)]
-                    nxt[h2, max(0, dy):size - max(0, -dy), max(0, dx):size - max(0, -dx)] |= src
-            nxt &= ~seen
-            seen |= nxt
-            reached = nxt.any(axis=0) & (at == _FAR)
-            at[reached] = step
-            frontier = nxt
-        out[h0] = minimum_filter(at, size=2 * radius + 1, mode="constant", cval=_FAR)
+    for h0 in (0, 1):  # E and NE; a quarter turn maps heading h to h + 2 (E -> N, NE -> NW)
+        at = minimum_filter(_reached_at(max_turn_deg, h0, extent), size=2 * radius + 1,
+                            mode="constant", cval=_FAR)
+        for quarter in range(4):
+            # the moves and the square footprint are symmetric under a quarter turn, which
+            # takes offset (dx, dy) to (-dy, dx): row E + dy, column E + dx of the heading-h
+            # table is row E + dx, column E - dy of the heading-(h + 2) one
+            out[(h0 + 2 * quarter) % 8] = np.rot90(at, -quarter)
     out.setflags(write=False)
     return out
 

@@ -39,7 +39,8 @@ def path_values(covered: np.ndarray, values: np.ndarray) -> np.ndarray:
 
 def path_potentials(start_xy, end_xy: np.ndarray, potential: np.ndarray,
                     shape: tuple[int, int], zone_sum: np.ndarray | None = None) -> np.ndarray:
-    """Paper eq. 6 for one UAV and K candidate end cells.
+    """Paper eq. 6 for K candidate end cells ``end_xy`` (K, 2), from one start cell (2,) or
+    from one start per end (K, 2).
 
     Zones (3x3 split of the area) other than the start cell's zone whose centre is nearer to
     the end cell than to the start cell form A^N, farther ones A^F (Euclidean distances);
@@ -47,15 +48,15 @@ def path_potentials(start_xy, end_xy: np.ndarray, potential: np.ndarray,
     ``zone_sum`` (9,), the sum of Vp per zone, may be given to save recomputing it per UAV.
     """
     zone, centres, counts = subzones(shape)
-    ly, lx = shape
-    x0, y0 = int(start_xy[0]), int(start_xy[1])
+    lx = shape[1]
+    start = np.asarray(start_xy, dtype=int).reshape(-1, 2)   # (1 or K, 2)
     if zone_sum is None:
         zone_sum = np.bincount(zone, potential.ravel(), minlength=9)
-    d_start = np.hypot(centres[:, 0] - x0, centres[:, 1] - y0)
+    d_start = np.hypot(centres[None, :, 0] - start[:, :1], centres[None, :, 1] - start[:, 1:])
     end_xy = np.asarray(end_xy).reshape(-1, 2)
     d_end = np.hypot(centres[None, :, 0] - end_xy[:, :1], centres[None, :, 1] - end_xy[:, 1:])
-    eligible = counts > 0
-    eligible[zone[y0 * lx + x0]] = False
+    start_zone = zone[start[:, 1] * lx + start[:, 0]]
+    eligible = (counts > 0)[None, :] & (np.arange(9)[None, :] != start_zone[:, None])
     near = (d_end < d_start - 1e-12) & eligible
     far = (d_end > d_start + 1e-12) & eligible
 
@@ -69,17 +70,18 @@ def path_potentials(start_xy, end_xy: np.ndarray, potential: np.ndarray,
 def evaluate(window, choice) -> ObjectiveTerms:
     """J of a joint plan: ``choice[i]`` is the index of UAV i's path in ``window.paths[i]``."""
     jv = 0.0
-    je = 0.0
     jh = 0.0
     union = np.zeros(window.n_cells, dtype=bool)
     for i, k in enumerate(choice):
         cov = window.covered[i][k]
         cov = cov[cov >= 0]
         jv += float(window.type_values[window.uav_type[i]][cov].sum())
-        end = window.paths_xy[i][k, -1]
-        je += float(path_potentials(window.start_xy[i], end, window.potential, window.shape)[0])
         union[cov] = True
         jh += float(window.cue_gain[i][k])
+    ends = np.array([window.paths_xy[i][k, -1] for i, k in enumerate(choice)]).reshape(-1, 2)
+    je = 0.0
+    for term in path_potentials(window.start_xy, ends, window.potential, window.shape):
+        je += float(term)  # summed in UAV order, as the per-UAV terms always were
     jc = float(window.swarm_value[union].sum())
     total = window.w_value * jv + window.w_potential * je + window.w_coordination * jc + jh
     return ObjectiveTerms(jv, je, jc, total, jh)

@@ -122,7 +122,7 @@ def build_window(params: SearchParams, infomap: InfoMap, uav_xy: np.ndarray,
     potential = chi + s
     radius = params.radius[params.uav_type]
     zone_sum = np.bincount(subzones(shape)[0], potential, minlength=9)  # shared by every UAV
-    paths_xy, paths, headings, covered, value_gain, potential_gain = [], [], [], [], [], []
+    paths_xy, paths, headings, covered, value_gain = [], [], [], [], []
     for i in range(params.n_uavs):
         xy, h = (int(uav_xy[i, 0]), int(uav_xy[i, 1])), int(uav_heading[i])
         keep, cells, heads = feasible_paths(xy, h, horizon, params.max_turn_deg, shape)
@@ -132,8 +132,12 @@ def build_window(params: SearchParams, infomap: InfoMap, uav_xy: np.ndarray,
         headings.append(heads)
         covered.append(cov)
         value_gain.append(objective.path_values(cov, type_values[params.uav_type[i]]))
-        potential_gain.append(objective.path_potentials(xy, cells[:, -1], potential, shape,
-                                                        zone_sum))
+    # JE of every UAV's paths in one call: each end cell with its UAV's start
+    counts = [len(c) for c in paths_xy]
+    starts = np.repeat(np.asarray(uav_xy, dtype=int).reshape(-1, 2), counts, axis=0)
+    ends = np.concatenate([c[:, -1] for c in paths_xy]).reshape(-1, 2)
+    potential_gain = np.split(objective.path_potentials(starts, ends, potential, shape,
+                                                        zone_sum), np.cumsum(counts)[:-1])
     cue_gain, handoff = (), None
     if params.mode == "confirm":
         cue_gain, handoff = confirm_gains(params, infomap.p, planning_p, uav_xy, uav_heading,

@@ -51,16 +51,18 @@ def test_matching_equals_brute_force(method):
         assert all(score[i, j] > 0 for i, j in enumerate(result.task) if j >= 0)
 
 
-def test_reach_table_matches_path_enumeration():
-    """Fewest steps until an offset is in view, from enumerating every turn-limited path."""
+@pytest.mark.parametrize("turn", [45, 90])
+def test_reach_table_matches_path_enumeration(turn):
+    """Fewest steps until an offset is in view, from enumerating every turn-limited path
+    (every heading: the table derives six of them by quarter turns)."""
     for radius in (0, 1):
-        table = cue.reach_table(45, radius, 8)
+        table = cue.reach_table(turn, radius, 8)
         for heading in range(8):
             first = np.full((17, 17), -1)
             for dx, dy in itertools.product(range(-1 * radius, radius + 1), repeat=2):
                 first[8 + dy, 8 + dx] = 0
             for k in range(1, 7):
-                cells = path_offsets(heading, k, 45)[0].reshape(-1, 2)
+                cells = path_offsets(heading, k, turn)[0].reshape(-1, 2)
                 for dx, dy in itertools.product(range(-radius, radius + 1), repeat=2):
                     for x, y in cells + np.array([dx, dy]):
                         if abs(x) <= 8 and abs(y) <= 8 and first[8 + y, 8 + x] < 0:
