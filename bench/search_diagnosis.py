@@ -38,6 +38,7 @@ from planopt.search.infomap import bayes_update, compensate
 from planopt.search.params import SearchParams
 from planopt.search.world import World
 
+# the labels of episode.TARGET_FATES, in its order
 FATES = ("captured", "missed, confirming look", "missed, other looks only", "never in view")
 
 
@@ -86,19 +87,18 @@ def diagnose(scenario, seed: int) -> dict:
                        for j in np.flatnonzero(ended)]
         run_length[ended] = 0
         alarms += _false_alarm_causes(world, world.events.false_alarms[n_alarms:], handed)
-    confirming_look = world.seen_by[:, list(params.decisive_types)].any(axis=1)
-    fate = np.select([~world.target_alive, confirming_look, world.seen_by.any(axis=1)],
-                     FATES[:3], FATES[3])
+    fate = np.array(FATES)[episode.target_fates(world)]
     return {"encounters": encounters, "alarms": alarms,
             "capture_steps": [c[0] for c in world.events.captures],
             "fate": list(zip(fate.tolist(), handed_near.tolist(), strict=True))}
 
 
 def one_pass(params: SearchParams, suspect_radius: int, passes: int, after: int = 8
-             ) -> np.ndarray:
+             ) -> tuple[np.ndarray, int]:
     """(steps, 2) medians over ``passes`` of (strongest odds ratio over the prior, excess
     within ``suspect_radius`` of the target) while and after the least precise sensor flies
-    over a lone moving target, east along the target's row, on a 41x41 calibrated map."""
+    over a lone moving target, east along the target's row, on a 41x41 calibrated map; and
+    the number of steps the target is in view (the first ones)."""
     t = int(np.argmin(params.p_detect / params.p_false))
     r, pd, pf, q = int(params.radius[t]), params.p_detect[t], params.p_false[t], params.speed_ratio
     p0, size, rng = params.calibrated_prior, 41, np.random.default_rng(0)
@@ -119,7 +119,7 @@ def one_pass(params: SearchParams, suspect_radius: int, passes: int, after: int 
                                  np.full(len(cells), pd), np.full(len(cells), pf))
             excess = box_sum(np.maximum(p - p0, 0.0), suspect_radius)
             out[k, step] = ((p / (1 - p)).max() / prior_odds, excess[target[1], target[0]])
-    return np.median(out, axis=0)
+    return np.median(out, axis=0), 2 * r + 1
 
 
 def _share(flags) -> str:
@@ -175,12 +175,12 @@ def main(argv=None) -> None:
                     f" seeds {seeds.start}-{seeds.stop - 1}")
     params = SearchParams.from_scenario(scenario)
     radius = scenario.objective.confirm.suspect_radius
-    evidence = one_pass(params, radius, args.passes)
+    evidence, in_view = one_pass(params, radius, args.passes)
     print_table(f"one pass of the least precise sensor over a lone target at the calibrated"
                 f" prior ({args.passes} passes, medians)",
                 ["step", "target in view", "strongest odds ratio over the prior",
                  f"excess within {radius} cells of the target"],
-                [[str(i + 1), "yes" if i < len(evidence) - 8 else "no", f"{row[0]:.1f}",
+                [[str(i + 1), "yes" if i < in_view else "no", f"{row[0]:.1f}",
                   f"{row[1]:.3f}"] for i, row in enumerate(evidence)])
 
 

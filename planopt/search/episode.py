@@ -62,16 +62,23 @@ def advance(world: World, decision, belief: PlanningBelief | None = None) -> Non
         belief.update(seen)
 
 
+TARGET_FATES = ("captured", "optical_unconfirmed", "radar_only", "never_seen")
+
+
+def target_fates(world: World) -> np.ndarray:
+    """(k,) each target's fate, an index into ``TARGET_FATES``: captured, else missed though
+    a confirming (decisive) sensor had it in view, else seen by the others only, else never
+    in view."""
+    confirming = world.seen_by[:, list(world.params.decisive_types)].any(axis=1)
+    return np.select([~world.target_alive, confirming, world.seen_by.any(axis=1)],
+                     [0, 1, 2], 3)
+
+
 def miss_diagnosis(world: World) -> MissDiagnosis:
     """Each target not captured, by the sensor types that ever had it in view."""
-    missed = world.target_alive
-    confirming = np.zeros(len(world.params.type_names), dtype=bool)
-    confirming[list(world.params.decisive_types)] = True
-    seen_any = world.seen_by.any(axis=1)
-    seen_confirming = world.seen_by[:, confirming].any(axis=1)
-    return MissDiagnosis(never_seen=int((missed & ~seen_any).sum()),
-                         radar_only=int((missed & seen_any & ~seen_confirming).sum()),
-                         optical_unconfirmed=int((missed & seen_confirming).sum()))
+    counts = np.bincount(target_fates(world), minlength=len(TARGET_FATES))
+    return MissDiagnosis(**{name: int(n) for name, n in
+                            zip(TARGET_FATES[1:], counts[1:], strict=True)})
 
 
 def _decide(solver: Solver, window: Window, world: World, category: str,
