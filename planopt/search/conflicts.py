@@ -20,7 +20,10 @@ class ConflictTracker:
         self.window = window
         h, n = window.horizon, window.n_cells
         self.occupied = np.zeros((h, n), dtype=bool)
-        self.edges: list[np.ndarray] = [np.empty(0, dtype=np.int64) for _ in range(h)]
+        self.steps = np.arange(h)
+        # per taken path, its H moves reversed (to * N + from): a candidate making one of
+        # them at the same step swaps with that UAV
+        self.reversed_moves: list[np.ndarray] = []
 
     def _with_start(self, i: int, paths: np.ndarray) -> np.ndarray:
         start = np.full((len(paths), 1), self.window.start_cell[i])
@@ -28,22 +31,18 @@ class ConflictTracker:
 
     def add(self, i: int, k: int) -> None:
         full = self._with_start(i, self.window.paths[i][k:k + 1])[0]
-        n = self.window.n_cells
-        for t in range(self.window.horizon):
-            self.occupied[t, full[t + 1]] = True
-            # store the reverse move: a candidate making it swaps with this UAV
-            self.edges[t] = np.append(self.edges[t], full[t + 1] * n + full[t])
+        self.occupied[self.steps, full[1:]] = True
+        self.reversed_moves.append(full[1:] * self.window.n_cells + full[:-1])
 
     def free(self, i: int) -> np.ndarray:
         """(K_i,) bool: UAV i's paths with no conflict against the added ones."""
         paths = self.window.paths[i]
-        ok = ~self.occupied[np.arange(self.window.horizon)[None, :], paths].any(axis=1)
-        full = self._with_start(i, paths)
-        n = self.window.n_cells
-        for t in range(self.window.horizon):
-            if len(self.edges[t]):  # a handful of taken moves: broadcasting beats np.isin
-                moves = full[:, t] * n + full[:, t + 1]
-                ok &= ~(moves[:, None] == self.edges[t][None, :]).any(axis=1)
+        ok = ~self.occupied[self.steps[None, :], paths].any(axis=1)
+        if self.reversed_moves:  # a handful of taken moves: broadcasting beats np.isin
+            full = self._with_start(i, paths)
+            moves = full[:, :-1] * self.window.n_cells + full[:, 1:]        # (K, H)
+            taken = np.stack(self.reversed_moves, axis=1)                    # (H, E)
+            ok &= ~(moves[:, :, None] == taken[None]).any(axis=(1, 2))
         return ok
 
 

@@ -33,7 +33,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter, minimum_filter
 
 from planopt.assign.matching import match
-from planopt.search.grid import HEADINGS, heading_changes, in_grid, zero_pad
+from planopt.search.grid import HEADINGS, heading_changes, zero_pad
 from planopt.search.infomap import compensate
 
 _FAR = 10_000        # steps standing for "out of the reach table"
@@ -41,15 +41,16 @@ _REACH_EXTENT = 64   # offsets beyond this many cells count as out of reach
 
 
 def box_sum(values: np.ndarray, radius: int) -> np.ndarray:
-    """Sum over the Chebyshev square of ``radius`` around each cell (zero outside), (Ly, Lx)."""
+    """Sum over the Chebyshev square of ``radius`` around each cell (zero outside), on the
+    last two axes of ``values`` (..., Ly, Lx)."""
     if radius == 0:
         return values.copy()
-    ly, lx = values.shape
-    padded = np.zeros((ly + 2 * radius + 1, lx + 2 * radius + 1))
-    padded[radius + 1:radius + 1 + ly, radius + 1:radius + 1 + lx] = values
-    c = np.cumsum(np.cumsum(padded, axis=0), axis=1)
+    *lead, ly, lx = values.shape
+    padded = np.zeros((*lead, ly + 2 * radius + 1, lx + 2 * radius + 1))
+    padded[..., radius + 1:radius + 1 + ly, radius + 1:radius + 1 + lx] = values
+    c = np.cumsum(np.cumsum(padded, axis=-2), axis=-1)
     w = 2 * radius + 1
-    return c[w:, w:] - c[:-w, w:] - c[w:, :-w] + c[:-w, :-w]
+    return c[..., w:, w:] - c[..., :-w, w:] - c[..., w:, :-w] + c[..., :-w, :-w]
 
 
 def _reached_at(max_turn_deg: int, h0: int, extent: int) -> np.ndarray:
@@ -185,8 +186,11 @@ def plan_handoff(suspects: Suspects, uav_xy: np.ndarray, uav_heading: np.ndarray
                   "value": 0.0, "status": "optimal"}
     if len(suspects) == 0 or len(agents) == 0:
         return Handoff(suspects, suspect, weight, steps, info)
-    d = np.stack([reach_steps(max_turn_deg, int(radius[i]), uav_xy[i:i + 1],
-                              uav_heading[i:i + 1], suspects.xy)[0] for i in agents])
+    d = np.empty((len(agents), len(suspects)), dtype=int)
+    for r in np.unique(radius[agents]):  # one table lookup per footprint size
+        rows = np.flatnonzero(radius[agents] == r)
+        d[rows] = reach_steps(max_turn_deg, int(r), uav_xy[agents[rows]],
+                              uav_heading[agents[rows]], suspects.xy)
     score = suspects.mass[None, :] * spec.reach_discount ** d.astype(float)
     capacity = np.where((suspects.mass >= spec.share_mass) & (spec.share > 0), 2, 1)
     result = match(score, capacity, copy_weight=(1.0, spec.share), method=spec.handoff)
@@ -230,21 +234,27 @@ def hold_gains(handoff: Handoff, paths: tuple[np.ndarray, ...],
         for _ in range(horizon):  # the map's own prediction, step by step
             mass = compensate(mass, speed_ratio)
             per_step.append(mass)
+        per_step = np.stack(per_step)  # (H, h, w)
+        views: dict[int, np.ndarray] = {}
         for i in holders:
-            cells = paths[i]
             r = int(radius[i])
-            held = np.zeros(len(cells))
-            for t, m in enumerate(per_step):
-                # footprint sums on the crop widened by r: cells beyond it see no mass
-                view = box_sum(zero_pad(m, r), r)
-                cx, cy = cells[:, t, 0] - x0 + r, cells[:, t, 1] - y0 + r
-                inside = in_grid(np.stack([cx, cy], axis=-1), view.shape)
-                held[inside] += view[cy[inside], cx[inside]]
-            d_end = reach_steps(max_turn_deg, r, cells[:, -1], end_headings[i],
-                                sus.xy[j:j + 1])[:, 0]
-            reach = sus.mass[j] * spec.reach_discount ** d_end.astype(float)
-            out[i] = handoff.weight[i] * (spec.w_hold * held + spec.w_reach * reach)
+            if r not in views:  # footprint sums on the crop widened by r (no mass beyond it)
+                views[r] = box_sum(zero_pad(per_step, r), r)
+            out[i] = handoff.weight[i] * (
+                spec.w_hold * _held(views[r], paths[i], x0 - r, y0 - r)
+                + spec.w_reach * sus.mass[j] * spec.reach_discount ** reach_steps(
+                    max_turn_deg, r, paths[i][:, -1], end_headings[i], sus.xy[j:j + 1])[:, 0])
     return out
+
+
+def _held(views: np.ndarray, cells: np.ndarray, x0: int, y0: int) -> np.ndarray:
+    """(K,) sum over steps t of ``views[t]`` (H, h, w), a map whose corner is cell (x0, y0), at
+    each path's cell of step t; ``cells`` (K, H, 2) as (x, y); cells off the map add 0."""
+    cx, cy = cells[..., 0] - x0, cells[..., 1] - y0
+    inside = (cx >= 0) & (cx < views.shape[2]) & (cy >= 0) & (cy < views.shape[1])
+    t = np.broadcast_to(np.arange(views.shape[0]), cx.shape)
+    got = views[t, np.where(inside, cy, 0), np.where(inside, cx, 0)]
+    return np.where(inside, got, 0.0).sum(axis=1)
 
 
 def declare_risk(world_p: np.ndarray, belief: np.ndarray, p_detect: float, p_false: float,

@@ -28,11 +28,12 @@ def heading_changes(max_turn_deg: int) -> tuple[int, ...]:
 
 
 def zero_pad(values: np.ndarray, width: int) -> np.ndarray:
-    """``values`` (Ly, Lx) inside a border of ``width`` zeros (np.pad's constant mode, without
-    its per-call overhead, which dominates on the small maps planners work on)."""
-    ly, lx = values.shape
-    out = np.zeros((ly + 2 * width, lx + 2 * width), dtype=np.result_type(values, float))
-    out[width:width + ly, width:width + lx] = values
+    """``values`` (..., Ly, Lx) inside a border of ``width`` zeros on its last two axes
+    (np.pad's constant mode, without its per-call overhead, which dominates on the small maps
+    planners work on)."""
+    *lead, ly, lx = values.shape
+    out = np.zeros((*lead, ly + 2 * width, lx + 2 * width), dtype=np.result_type(values, float))
+    out[..., width:width + ly, width:width + lx] = values
     return out
 
 
@@ -119,6 +120,17 @@ def subzones(shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray
     for a in (zone, centres, counts):
         a.setflags(write=False)
     return zone, centres, counts
+
+
+@lru_cache(maxsize=16)
+def centre_distances(shape: tuple[int, int]) -> np.ndarray:
+    """(Ly*Lx, 9) Euclidean distance from each cell (flat y*Lx + x) to each sub-zone centre."""
+    lx = shape[1]
+    centres = subzones(shape)[1]
+    ys, xs = np.divmod(np.arange(shape[0] * lx), lx)
+    out = np.hypot(centres[None, :, 0] - xs[:, None], centres[None, :, 1] - ys[:, None])
+    out.setflags(write=False)
+    return out
 
 
 @lru_cache(maxsize=16)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planopt.search.grid import subzones
+from planopt.search.grid import centre_distances, subzones
 
 
 @dataclass(frozen=True)
@@ -34,7 +34,15 @@ def value_map(p: np.ndarray, chi: np.ndarray, s: np.ndarray, weights) -> np.ndar
 
 def path_values(covered: np.ndarray, values: np.ndarray) -> np.ndarray:
     """Sum of ``values`` (flat, N) over each row's covered cells; ``covered`` (K, C), -1 pads."""
-    return np.where(covered >= 0, values[np.maximum(covered, 0)], 0.0).sum(axis=1)
+    return padded_values(values)[covered].sum(axis=1)
+
+
+def padded_values(values: np.ndarray) -> np.ndarray:
+    """``values`` (N,) with a 0 appended, so the padding index -1 of a coverage row reads 0."""
+    out = np.empty(len(values) + 1)
+    out[:-1] = values
+    out[-1] = 0.0
+    return out
 
 
 def path_potentials(start_xy, end_xy: np.ndarray, potential: np.ndarray,
@@ -47,14 +55,15 @@ def path_potentials(start_xy, end_xy: np.ndarray, potential: np.ndarray,
     returns mean Vp over A^N minus mean Vp over A^F, an empty set counting 0. (K,)
     ``zone_sum`` (9,), the sum of Vp per zone, may be given to save recomputing it per UAV.
     """
-    zone, centres, counts = subzones(shape)
+    zone, _, counts = subzones(shape)
     lx = shape[1]
     start = np.asarray(start_xy, dtype=int).reshape(-1, 2)   # (1 or K, 2)
     if zone_sum is None:
         zone_sum = np.bincount(zone, potential.ravel(), minlength=9)
-    d_start = np.hypot(centres[None, :, 0] - start[:, :1], centres[None, :, 1] - start[:, 1:])
+    distances = centre_distances(shape)  # a lookup: hypot per call dominated eq. 6's cost
     end_xy = np.asarray(end_xy).reshape(-1, 2)
-    d_end = np.hypot(centres[None, :, 0] - end_xy[:, :1], centres[None, :, 1] - end_xy[:, 1:])
+    d_start = distances[start[:, 1] * lx + start[:, 0]]
+    d_end = distances[end_xy[:, 1] * lx + end_xy[:, 0]]
     start_zone = zone[start[:, 1] * lx + start[:, 0]]
     eligible = (counts > 0)[None, :] & (np.arange(9)[None, :] != start_zone[:, None])
     near = (d_end < d_start - 1e-12) & eligible

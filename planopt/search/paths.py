@@ -71,10 +71,16 @@ def feasible_paths(xy: tuple[int, int], heading: int, horizon: int, max_turn_deg
     """
     offsets, headings = path_offsets(heading, horizon, max_turn_deg)
     cells = offsets + np.asarray(xy)
-    inside = in_grid(cells, shape).all(axis=1)
-    keep = np.flatnonzero(inside)
+    ly, lx = shape
+    x, y = int(xy[0]), int(xy[1])
+    if horizon <= x < lx - horizon and horizon <= y < ly - horizon:  # no path can leave
+        keep = np.arange(len(cells))
+    else:
+        keep = np.flatnonzero(in_grid(cells, shape).all(axis=1))
     end = cells[keep, -1]
     viable = viable_states(shape, max_turn_deg)[end[:, 1], end[:, 0], headings[keep, -1]]
+    if len(keep) == len(cells) and viable.all():  # the usual case away from the edges
+        return keep, cells, headings  # headings: the cache's read-only array, not a copy
     keep = keep[viable]
     return keep, cells[keep], headings[keep]
 
@@ -97,7 +103,8 @@ def covered_cells(xy: tuple[int, int], heading: int, horizon: int, max_turn_deg:
     reach = horizon + radius
     x, y = int(xy[0]), int(xy[1])
     if reach <= x < lx - reach and reach <= y < ly - reach:  # nothing can leave the grid
-        flat = _flat_coverage(heading, horizon, max_turn_deg, radius, lx)[keep]
+        flat = _flat_coverage(heading, horizon, max_turn_deg, radius, lx)
+        flat = flat if len(keep) == len(flat) else flat[keep]  # keep is then every path
         return np.where(flat != _FLAT_PAD, flat + (y * lx + x), -1)
     pts = coverage_offsets(heading, horizon, max_turn_deg, radius)[keep] + np.asarray(xy)
     return np.where(in_grid(pts, shape), pts[..., 1] * lx + pts[..., 0], -1)

@@ -8,6 +8,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from planopt.search.conflicts import ConflictTracker, NoJointPlan
+from planopt.search.objective import padded_values
 
 # score(i, covered_so_far) -> (K_i,) scores of UAV i's paths; the best free one is taken.
 ScoreFn = Callable[[int, np.ndarray], np.ndarray]
@@ -60,8 +61,7 @@ def marginal_union_value(window, i: int, union: np.ndarray, values: np.ndarray,
     """(K_i,) value of the cells each path of UAV i adds to ``union`` (values flat, N);
     ``coverage`` (K_i, C) replaces the paths' whole-window coverage."""
     cov = window.covered[i] if coverage is None else coverage
-    new = (cov >= 0) & ~union[np.maximum(cov, 0)]
-    return np.where(new, values[np.maximum(cov, 0)], 0.0).sum(axis=1)
+    return padded_values(np.where(union, 0.0, values))[cov].sum(axis=1)
 
 
 def precise_first(window) -> list[int]:
