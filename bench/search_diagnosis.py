@@ -11,6 +11,9 @@ Flies the scenario's planner (``--set solver.name=...`` for another) and prints
 - hand-offs: per target, whether a handed-off suspect ever lay within its suspect radius,
   split by what became of the target (captured; missed after a confirming look; missed,
   seen by the other sensors only; never in view);
+- discovery: targets by the step they first came into any footprint, with the share later
+  captured, and the share of the area ever observed by the end of each 50 steps; it tells
+  a planner that finds targets late from one that finds them and fails to confirm;
 - false alarms: by the sensor types that had the declared cell in view, whether one of them
   held a hand-off, and the steps at which they were declared;
 - what one pass of the least precise sensor tells (``--passes``): a UAV of that type flies
@@ -40,6 +43,7 @@ from planopt.search.world import World
 
 # the labels of episode.TARGET_FATES, in its order
 FATES = ("captured", "missed, confirming look", "missed, other looks only", "never in view")
+DISCOVERY_BIN = 50  # steps per row of the discovery table
 
 
 def _in_view(world: World, xy: np.ndarray) -> np.ndarray:
@@ -69,7 +73,7 @@ def diagnose(scenario, seed: int) -> dict:
     k = params.target_count
     decisive = np.isin(params.uav_type, list(params.decisive_types))
     run_length, encounters, alarms = np.zeros(k, int), [], []
-    handed_near = np.zeros(k, bool)
+    handed_near, first_seen, observed = np.zeros(k, bool), np.full(k, -1), {}
     radius = scenario.objective.confirm.suspect_radius
     for _ in range(scenario.steps):
         window = episode.window_at(world, scenario, belief)
@@ -87,8 +91,13 @@ def diagnose(scenario, seed: int) -> dict:
                        for j in np.flatnonzero(ended)]
         run_length[ended] = 0
         alarms += _false_alarm_causes(world, world.events.false_alarms[n_alarms:], handed)
+        first_seen[(first_seen < 0) & world.seen_by.any(axis=1)] = world.t
+        if world.t % DISCOVERY_BIN == 0:
+            observed[world.t] = float(world.observed_ever.mean())
     fate = np.array(FATES)[episode.target_fates(world)]
-    return {"encounters": encounters, "alarms": alarms,
+    return {"encounters": encounters, "alarms": alarms, "observed": observed,
+            "first_seen": list(zip(first_seen.tolist(), (~world.target_alive).tolist(),
+                                   strict=True)),
             "capture_steps": [c[0] for c in world.events.captures],
             "fate": list(zip(fate.tolist(), handed_near.tolist(), strict=True))}
 
@@ -145,6 +154,7 @@ def report(results: list[dict], label: str) -> None:
                 [[n, str(fates[(n, True)] + fates[(n, False)]),
                   _share([True] * fates[(n, True)] + [False] * fates[(n, False)])]
                  for n in FATES])
+    _discovery_table(results, label)
     alarms = [a for r in results for a in r["alarms"]]
     causes = Counter((kinds, held) for _, kinds, held in alarms)
     steps = np.array([t for t, _, _ in alarms]) if alarms else np.zeros(0)
@@ -154,6 +164,26 @@ def report(results: list[dict], label: str) -> None:
                 ["sensors in view of the cell", "one of them held a hand-off", "false alarms"],
                 [[kinds, "yes" if held else "no", str(n)]
                  for (kinds, held), n in causes.most_common()])
+
+
+def _discovery_table(results: list[dict], label: str) -> None:
+    """Targets by the step they first came into any footprint, and the captured share."""
+    seen = [fs for r in results for fs in r["first_seen"]]
+    last = max([t for t, _ in seen] + [0])
+    rows = []
+    for lo in range(0, last, DISCOVERY_BIN):  # steps lo+1 .. lo+BIN
+        group = [c for t, c in seen if lo < t <= lo + DISCOVERY_BIN]
+        if group:
+            area = np.mean([r["observed"].get(lo + DISCOVERY_BIN, np.nan) for r in results])
+            rows.append([f"{lo + 1}-{lo + DISCOVERY_BIN}", str(len(group)), _share(group),
+                         "-" if np.isnan(area) else f"{area:.0%}"])
+    rows.append(["never", str(sum(t < 0 for t, _ in seen)), "-", ""])
+    first = [t for t, _ in seen if t > 0]
+    quartiles = ", ".join(f"{q:.0f}" for q in np.percentile(first, [25, 50, 75])) if first else "-"
+    print_table(f"{label}: targets by the step they first came into any footprint"
+                f" (quartiles: {quartiles})",
+                ["first in view at step", "targets", "captured", "area ever observed by its end"],
+                rows)
 
 
 def main(argv=None) -> None:

@@ -217,3 +217,17 @@ def test_metrics_of_an_episode(small_search):
     infos = [d.info["handoff"] for d in result.decisions]
     assert all(h["status"] == "optimal" for h in infos)
     assert any(h["pairs"] for h in infos)  # suspects were handed off at some point
+
+
+def test_box_sum_by_hand_and_on_stacked_maps():
+    """The box sum is the sum over each cell's Chebyshev square (zero outside), and a stack
+    of maps gives each map's own sums."""
+    rng = np.random.default_rng(1)
+    maps = rng.random((3, 5, 7))
+    for r in (0, 1, 2):
+        stacked = cue.box_sum(maps, r)
+        for m, got in zip(maps, stacked, strict=True):
+            want = np.array([[m[max(0, y - r):y + r + 1, max(0, x - r):x + r + 1].sum()
+                              for x in range(7)] for y in range(5)])
+            np.testing.assert_allclose(got, want, rtol=1e-12)
+            np.testing.assert_array_equal(cue.box_sum(m, r), got)

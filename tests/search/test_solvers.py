@@ -81,3 +81,37 @@ def test_greedy_plan_is_best_single_uav_plan_when_alone(small_search):
     decision = search_solver("greedy").plan(window)
     best = max(window.evaluate((k,)).total for k in range(len(window.paths[0])))
     assert decision.objective == pytest.approx(best)
+
+
+FACING = CROWDED[:4] + [{"type": "radar", "start": [3, 6], "heading": 0},
+                        {"type": "optical", "start": [4, 6], "heading": 4}]  # E and W
+
+
+@pytest.mark.parametrize("uavs", [CROWDED, FACING], ids=["crowded", "facing"])
+def test_conflict_tracker_agrees_with_the_plan_check(small_search, uavs):
+    """The tracker's free paths are exactly those with no vertex or swap conflict (by the
+    independent plan check) against the paths already taken, on crowded starts and on two
+    UAVs facing each other (which can swap cells)."""
+    from planopt.search.conflicts import ConflictTracker, plan_conflicts
+    from planopt.search.params import SearchParams
+    from planopt.search.window import build_window
+    from planopt.search.world import World
+
+    scenario = small_search(world__grid=[11, 9], world__uavs=uavs, solver__horizon=3)
+    params = SearchParams.from_scenario(scenario)
+    world = World(params, 0)
+    window = build_window(params, world.infomap, world.uav_xy, world.uav_heading, step=0,
+                          horizon=3, time_limit=1.0)
+    rng = np.random.default_rng(0)
+    last = window.n_uavs - 1
+    swaps = 0
+    for _ in range(40):
+        taken = [int(rng.integers(len(p))) for p in window.paths[:last]]
+        tracker = ConflictTracker(window)
+        for i, k in enumerate(taken):
+            tracker.add(i, k)
+        found = [[c for c in plan_conflicts(window, taken + [k]) if last in c[1:3]]
+                 for k in range(len(window.paths[last]))]
+        swaps += sum(any(c[0] == "swap" for c in f) for f in found)
+        assert tracker.free(last).tolist() == [not f for f in found]
+    assert swaps > 0 or uavs is CROWDED  # the facing pair must exercise the swap rule
