@@ -1,7 +1,12 @@
-"""Targets captured and false alarms per solver over seeds of a uav_search scenario.
+"""Targets captured and false alarms per solver over seeds of a uav_search scenario, and
+variants of it paired against it on the same seeds.
 
-Run: planopt bench compare_search [--seeds 10] [--scenario FILE] [--set key=value ...]
-Prints mean, standard deviation and 95% CI half-width over the seeds for each solver.
+Run: planopt bench compare_search [--seeds 10] [--first-seed 0] [--scenario FILE]
+                                  [--set key=value ...] [--variant "k=v;k=v" ...]
+Prints mean, standard deviation and 95% CI half-width over the seeds for each solver, and
+for each ``--variant`` (more overrides on top of ``--set``) the paired difference from its
+solver's base run, seed by seed, with its 95 % CI: the comparison to tune by, since a seed
+fixes the targets' motion and the sensors' draws for both runs.
 """
 
 from __future__ import annotations
@@ -25,11 +30,11 @@ SOLVERS = ["greedy", "greedy-no-potential", "greedy-no-coordination", "greedy-no
            "greedy1", "sweep", "random"]
 
 
-def one_run(args: tuple[str, str, int, dict]) -> tuple[str, int, int, int, float]:
+def one_run(args: tuple[str, str, int, dict]) -> tuple[int, int, float]:
     path, solver, seed, overrides = args
     m = planopt.solve(planopt.load(path, overrides={**overrides, "solver.name": solver,
                                                     "seed": seed})).metrics
-    return solver, seed, m.targets_captured, m.false_alarms, m.coverage
+    return m.targets_captured, m.false_alarms, m.coverage
 
 
 def ci95(values: np.ndarray) -> float:
@@ -37,38 +42,65 @@ def ci95(values: np.ndarray) -> float:
     return float("nan") if half is None else half
 
 
-def main(argv=None) -> None:
+def _row(label: str, runs: np.ndarray, base: np.ndarray | None) -> list[str]:
+    """A table row from runs (seeds, 3) of (captured, false alarms, coverage)."""
+    cap, fa, cov = runs.T
+    row = [label, f"{cap.mean():.2f} ± {ci95(cap):.2f}", f"{fa.mean():.2f} ± {ci95(fa):.2f}",
+           f"{100 * cov.mean():.1f} %"]
+    if base is None:
+        return row + ["", ""]
+    d_cap, d_fa = runs[:, 0] - base[:, 0], runs[:, 1] - base[:, 1]
+    return row + [f"{d_cap.mean():+.2f} ± {ci95(d_cap):.2f}",
+                  f"{d_fa.mean():+.2f} ± {ci95(d_fa):.2f}"]
+
+
+def _parse(argv) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="planopt bench compare_search")
     parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--first-seed", type=int, default=0,
+                        help="seeds first-seed .. first-seed + seeds - 1")
     parser.add_argument("--scenario", default=str(DEFAULT_SCENARIO))
     parser.add_argument("--solvers", default=",".join(SOLVERS))
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="scenario override, e.g. world.map.confirm=0.99")
+    parser.add_argument("--variant", action="append", default=[], metavar="K=V;K=V",
+                        help="overrides on top of --set, paired against the base run"
+                             " (repeatable), e.g. 'objective.confirm.w_hold=500'")
     args = parser.parse_args(argv or [])
     for flag, value in (("--jobs", args.jobs), ("--seeds", args.seeds)):
         if value < 1:
             raise InputError(f"must be at least 1, got {value}", field=flag)
+    if args.first_seed < 0:
+        raise InputError(f"must be at least 0, got {args.first_seed}", field="--first-seed")
+    return args
+
+
+def main(argv=None) -> None:
+    args = _parse(argv)
     overrides = parse_set_pairs(args.set)
+    variants = {"": overrides} | {
+        v: {**overrides, **parse_set_pairs([p for p in v.split(";") if p.strip()])}
+        for v in args.variant}
     solvers = args.solvers.split(",")
-    for solver in solvers:  # every run checked here, before a worker starts
-        planopt.load(args.scenario, overrides={**overrides, "solver.name": solver})
-    jobs = [(args.scenario, s, seed, overrides) for s in solvers for seed in range(args.seeds)]
+    runs = [(s, v) for s in solvers for v in variants]
+    for solver, v in runs:  # every run checked here, before a worker starts
+        planopt.load(args.scenario, overrides={**variants[v], "solver.name": solver})
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    jobs = [(args.scenario, s, seed, variants[v]) for s, v in runs for seed in seeds]
     with ProcessPoolExecutor(args.jobs) as pool:
-        results = list(pool.map(one_run, jobs))
-    rows = []
-    for solver in solvers:
-        mine = [r for r in results if r[0] == solver]
-        cap = np.array([r[2] for r in mine], float)
-        fa = np.array([r[3] for r in mine], float)
-        cov = np.array([r[4] for r in mine], float)
-        rows.append([solver, f"{cap.mean():.2f} ± {ci95(cap):.2f}", f"{cap.std(ddof=1):.2f}",
-                     f"{fa.mean():.2f} ± {ci95(fa):.2f}", f"{fa.std(ddof=1):.2f}",
-                     f"{100 * cov.mean():.1f} %"])
-    title = (f"{Path(args.scenario).name}, {args.seeds} seeds"
+        results = np.array(list(pool.map(one_run, jobs)), float).reshape(len(runs), len(seeds), 3)
+    number = {v: k for k, v in enumerate(variants)}  # 0 is the base run
+    rows = [_row(f"{solver}, variant {number[v]}" if v else solver, results[k],
+                 results[runs.index((solver, ""))] if v else None)
+            for k, (solver, v) in enumerate(runs)]
+    title = (f"{Path(args.scenario).name}, seeds {seeds.start}-{seeds.stop - 1}"
              + (f", overrides {overrides}" if overrides else ""))
-    print_table(title, ["solver", "captured (mean ± 95% CI)", "sd", "false alarms", "sd",
-                        "coverage"], rows)
+    print_table(title, ["solver", "captured (mean ± 95% CI)", "false alarms", "coverage",
+                        "captured − base (paired)", "false alarms − base"], rows)
+    for v in variants:
+        if v:
+            print(f"variant {number[v]}: {v}")
 
 
 if __name__ == "__main__":

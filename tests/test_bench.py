@@ -12,7 +12,7 @@ BENCH = Path(__file__).resolve().parents[1] / "bench"
 
 @pytest.mark.parametrize("args", [
     ["compare_search.py", "--seeds", "2", "--solvers", "greedy,random", "--jobs", "1",
-     "--set", "steps=3"],
+     "--set", "steps=3", "--first-seed", "5", "--variant", "objective.confirm.w_hold=10"],
     ["milp_vs_greedy.py", "--seeds", "1", "--steps", "2"],
     ["search_diagnosis.py", "--seeds", "1", "--jobs", "1", "--set", "steps=5"],
     ["cpsat_builder.py", "--windows", "1"],
