@@ -11,6 +11,9 @@ Flies the scenario's planner (``--set solver.name=...`` for another) and prints
 - hand-offs: per target, whether a handed-off suspect ever lay within its suspect radius,
   split by what became of the target (captured; missed after a confirming look; missed,
   seen by the other sensors only; never in view);
+- hand-offs: UAV-steps spent handed a suspect (on the way to it or holding it), by UAV
+  type and the suspect's mass, with the share whose suspect had a live target within the
+  suspect radius: what holding costs and how often it is on a real target;
 - discovery: targets by the step they first came into any footprint, with the share later
   captured, and the share of the area ever observed by the end of each 50 steps; it tells
   a planner that finds targets late from one that finds them and fails to confirm;
@@ -44,6 +47,7 @@ from planopt.search.world import World
 # the labels of episode.TARGET_FATES, in its order
 FATES = ("captured", "missed, confirming look", "missed, other looks only", "never in view")
 DISCOVERY_BIN = 50  # steps per row of the discovery table
+MASS_BINS = (0.05, 0.2)  # suspect mass (expected targets) bounds of the hand-off table
 
 
 def _in_view(world: World, xy: np.ndarray) -> np.ndarray:
@@ -64,6 +68,22 @@ def _false_alarm_causes(world: World, new_alarms, handed: set[int]) -> list[tupl
     return out
 
 
+def _handoffs(world: World, handoff: dict, alive: np.ndarray, radius: int
+              ) -> tuple[np.ndarray, list[tuple[int, int, bool]]]:
+    """(k,) bool: live targets within ``radius`` of a handed-off suspect; and per hand-off
+    (UAV type, mass bin, whether a live target lies within ``radius`` of its suspect)."""
+    near = np.zeros(len(alive), bool)
+    held = []
+    for (uav, _), cell, mass in zip(handoff.get("pairs", []), handoff.get("cells", []),
+                                    handoff.get("mass", []), strict=True):
+        close = alive & (np.abs(world.target_xy - cell).max(axis=1) <= radius)
+        near |= close
+        held.append((int(world.params.uav_type[uav]), int(np.searchsorted(MASS_BINS, mass,
+                                                                          side="right")),
+                     bool(close.any())))
+    return near, held
+
+
 def diagnose(scenario, seed: int) -> dict:
     """One episode of ``scenario`` at ``seed``: encounters, hand-offs and false alarms."""
     scenario = planopt.load(scenario, overrides={"seed": seed})
@@ -72,7 +92,7 @@ def diagnose(scenario, seed: int) -> dict:
     world, belief = World(params, seed), episode.make_belief(params)
     k = params.target_count
     decisive = np.isin(params.uav_type, list(params.decisive_types))
-    run_length, encounters, alarms = np.zeros(k, int), [], []
+    run_length, encounters, alarms, holds = np.zeros(k, int), [], [], []
     handed_near, first_seen, observed = np.zeros(k, bool), np.full(k, -1), {}
     radius = scenario.objective.confirm.suspect_radius
     for _ in range(scenario.steps):
@@ -81,8 +101,9 @@ def diagnose(scenario, seed: int) -> dict:
         handoff = window.handoff or {}
         handed = {int(i) for i, _ in handoff.get("pairs", [])}
         alive, n_alarms = world.target_alive.copy(), len(world.events.false_alarms)
-        for cell in handoff.get("cells", []):  # a handed-off suspect near a live target
-            handed_near |= alive & (np.abs(world.target_xy - cell).max(axis=1) <= radius)
+        near, held = _handoffs(world, handoff, alive, radius)
+        handed_near |= near
+        holds += held
         episode.advance(world, decision, belief)
         seen = _in_view(world, world.target_xy)[:, decisive].any(axis=1) & alive
         run_length += seen
@@ -95,7 +116,10 @@ def diagnose(scenario, seed: int) -> dict:
         if world.t % DISCOVERY_BIN == 0:
             observed[world.t] = float(world.observed_ever.mean())
     fate = np.array(FATES)[episode.target_fates(world)]
-    return {"encounters": encounters, "alarms": alarms, "observed": observed,
+    return {"encounters": encounters, "alarms": alarms, "observed": observed, "holds": holds,
+            "type_names": list(params.type_names),
+            "uav_steps": np.bincount(params.uav_type, minlength=len(params.type_names))
+            * scenario.steps,
             "first_seen": list(zip(first_seen.tolist(), (~world.target_alive).tolist(),
                                    strict=True)),
             "capture_steps": [c[0] for c in world.events.captures],
@@ -154,6 +178,7 @@ def report(results: list[dict], label: str) -> None:
                 [[n, str(fates[(n, True)] + fates[(n, False)]),
                   _share([True] * fates[(n, True)] + [False] * fates[(n, False)])]
                  for n in FATES])
+    _holding_table(results, label)
     _discovery_table(results, label)
     alarms = [a for r in results for a in r["alarms"]]
     causes = Counter((kinds, held) for _, kinds, held in alarms)
@@ -164,6 +189,27 @@ def report(results: list[dict], label: str) -> None:
                 ["sensors in view of the cell", "one of them held a hand-off", "false alarms"],
                 [[kinds, "yes" if held else "no", str(n)]
                  for (kinds, held), n in causes.most_common()])
+
+
+def _holding_table(results: list[dict], label: str) -> None:
+    """UAV-steps spent handed a suspect, by UAV type and the suspect's mass, and the share
+    of them whose suspect had a live target within the suspect radius."""
+    holds = Counter(h for r in results for h in r["holds"])
+    uav_steps = np.sum([r["uav_steps"] for r in results], axis=0)
+    names = results[0]["type_names"]
+    edges = ("0", *(f"{b:g}" for b in MASS_BINS), "")
+    rows = []
+    for t, name in enumerate(names):
+        for b in range(len(MASS_BINS) + 1):
+            real, false = holds[(t, b, True)], holds[(t, b, False)]
+            if real + false:
+                span = f"{edges[b]}-{edges[b + 1]}" if edges[b + 1] else f">= {edges[b]}"
+                rows.append([name, span, str(real + false),
+                             f"{(real + false) / uav_steps[t]:.0%}", _share(
+                                 [True] * real + [False] * false)])
+    print_table(f"{label}: UAV-steps handed a suspect (travel and hold), by the suspect's mass",
+                ["UAV type", "suspect mass", "UAV-steps", "of the type's steps",
+                 "a target within the suspect radius"], rows)
 
 
 def _discovery_table(results: list[dict], label: str) -> None:
