@@ -1,5 +1,6 @@
 # The cue-and-confirm comparison (reports/search/): the paper's IM-CSPH greedy on its own J
-# against the cue-and-confirm planner (greedy and milp windows, lp), simple baselines and the
+# against the cue-and-confirm planner (greedy and milp windows, lp; greedy and milp also at
+# w_coordination 0.5, where exact windows capture as much as greedy), simple baselines and the
 # oracle that knows the targets, on the calibrated default map and the paper's gray area.
 #   planopt report scenarios/suites/search.yaml --out reports/search
 # Seeds 100-129: the planner's weights were tuned on seeds 0-99 only.
@@ -20,6 +21,11 @@ solvers:
       overrides: &paper {objective.mode: paper, objective.w_potential: 5.0, solver.belief: world}
     - {name: greedy, label: cue-confirm (greedy)}
     - {name: milp, label: cue-confirm (milp), time_limit: 1.0}
+    # exact JC at weight 1 spreads the team; at 0.5 exact windows pay (tuned on seeds 0-89)
+    - {name: milp, label: "cue-confirm (milp, wC 0.5)", time_limit: 1.0,
+       overrides: {objective.w_coordination: 0.5}}
+    - {name: greedy, label: "cue-confirm (greedy, wC 0.5)",
+       overrides: {objective.w_coordination: 0.5}}
     - {name: lp, label: cue-confirm (lp), time_limit: 1.0}
     - {name: greedy1, overrides: *paper}
     - {name: sweep, overrides: *paper}
