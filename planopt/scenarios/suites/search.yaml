@@ -21,7 +21,8 @@ solvers:
       overrides: &paper {objective.mode: paper, objective.w_potential: 5.0, solver.belief: world}
     - {name: greedy, label: cue-confirm (greedy)}
     - {name: milp, label: cue-confirm (milp), time_limit: 1.0}
-    # exact JC at weight 1 spreads the team; at 0.5 exact windows pay (tuned on seeds 0-89)
+    # exact JC at weight 1 spreads the team; at 0.5 exact windows pay (chosen on seeds 0-29
+    # against 0, checked on 0-89)
     - {name: milp, label: "cue-confirm (milp, wC 0.5)", time_limit: 1.0,
        overrides: {objective.w_coordination: 0.5}}
     - {name: greedy, label: "cue-confirm (greedy, wC 0.5)",
