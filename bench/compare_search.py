@@ -3,7 +3,7 @@ variants of it paired against it on the same seeds.
 
 Run: planopt bench compare_search [--seeds 10] [--first-seed 0] [--scenario FILE]
                                   [--set key=value ...] [--variant "k=v;k=v" ...]
-Prints mean, standard deviation and 95% CI half-width over the seeds for each solver, and
+Prints the mean and 95% CI half-width over the seeds for each solver, and
 for each ``--variant`` (more overrides on top of ``--set``) the paired difference from its
 solver's base run, seed by seed, with its 95 % CI: the comparison to tune by, since a seed
 fixes the targets' motion and the sensors' draws for both runs.

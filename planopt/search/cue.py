@@ -33,7 +33,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter, minimum_filter
 
 from planopt.assign.matching import match
-from planopt.search.grid import HEADINGS, heading_changes, zero_pad
+from planopt.search.grid import HEADINGS, heading_changes, in_grid, zero_pad
 from planopt.search.infomap import compensate
 
 _FAR = 10_000        # steps standing for "out of the reach table"
@@ -251,7 +251,7 @@ def _held(views: np.ndarray, cells: np.ndarray, x0: int, y0: int) -> np.ndarray:
     """(K,) sum over steps t of ``views[t]`` (H, h, w), a map whose corner is cell (x0, y0), at
     each path's cell of step t; ``cells`` (K, H, 2) as (x, y); cells off the map add 0."""
     cx, cy = cells[..., 0] - x0, cells[..., 1] - y0
-    inside = (cx >= 0) & (cx < views.shape[2]) & (cy >= 0) & (cy < views.shape[1])
+    inside = in_grid(np.stack([cx, cy], axis=-1), views.shape[1:])
     t = np.broadcast_to(np.arange(views.shape[0]), cx.shape)
     got = views[t, np.where(inside, cy, 0), np.where(inside, cx, 0)]
     return np.where(inside, got, 0.0).sum(axis=1)

@@ -62,6 +62,13 @@ def coverage_offsets(heading: int, horizon: int, max_turn_deg: int, radius: int)
     return out
 
 
+def _far_from_edges(xy, reach: int, shape: tuple[int, int]) -> bool:
+    """Whether every cell within Chebyshev distance ``reach`` of ``xy`` lies in the grid."""
+    ly, lx = shape
+    x, y = int(xy[0]), int(xy[1])
+    return reach <= x < lx - reach and reach <= y < ly - reach
+
+
 def feasible_paths(xy: tuple[int, int], heading: int, horizon: int, max_turn_deg: int,
                    shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The paths a UAV at cell ``xy`` with ``heading`` may fly: inside the grid at every step
@@ -71,9 +78,7 @@ def feasible_paths(xy: tuple[int, int], heading: int, horizon: int, max_turn_deg
     """
     offsets, headings = path_offsets(heading, horizon, max_turn_deg)
     cells = offsets + np.asarray(xy)
-    ly, lx = shape
-    x, y = int(xy[0]), int(xy[1])
-    if horizon <= x < lx - horizon and horizon <= y < ly - horizon:  # no path can leave
+    if _far_from_edges(xy, horizon, shape):  # no path can leave the grid
         keep = np.arange(len(cells))
     else:
         keep = np.flatnonzero(in_grid(cells, shape).all(axis=1))
@@ -99,12 +104,11 @@ def _flat_coverage(heading: int, horizon: int, max_turn_deg: int, radius: int,
 def covered_cells(xy: tuple[int, int], heading: int, horizon: int, max_turn_deg: int,
                   radius: int, shape: tuple[int, int], keep: np.ndarray) -> np.ndarray:
     """(K', C) flat indices of the distinct cells each kept path observes, -1 as padding."""
-    ly, lx = shape
-    reach = horizon + radius
+    lx = shape[1]
     x, y = int(xy[0]), int(xy[1])
-    if reach <= x < lx - reach and reach <= y < ly - reach:  # nothing can leave the grid
+    if _far_from_edges(xy, horizon + radius, shape):  # no footprint can leave the grid
         flat = _flat_coverage(heading, horizon, max_turn_deg, radius, lx)
-        flat = flat if len(keep) == len(flat) else flat[keep]  # keep is then every path
+        flat = flat if len(keep) == len(flat) else flat[keep]  # all kept: no copy
         return np.where(flat != _FLAT_PAD, flat + (y * lx + x), -1)
     pts = coverage_offsets(heading, horizon, max_turn_deg, radius)[keep] + np.asarray(xy)
     return np.where(in_grid(pts, shape), pts[..., 1] * lx + pts[..., 0], -1)
