@@ -234,7 +234,32 @@ class StackedLinear(nn.Module):
         self.bias = nn.Parameter(torch.empty(n, 1, fan_out).uniform_(-bound, bound))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.weight.shape[2] == 1:
+            return _ScalarHead.apply(x, self.weight, self.bias)
         return torch.baddbmm(self.bias, x, self.weight)
+
+
+class _ScalarHead(torch.autograd.Function):
+    """A stacked layer with one output (a critic's Q): (n, B, k) @ (n, k, 1) + (n, 1, 1).
+
+    Why: a batched matmul with one output column (and its two backward matmuls) takes
+    MKL's slow path, about 2 ms of a 30 ms update; per-robot matrix-vector products and a
+    broadcast product give the same numbers in a fifth of the time."""
+
+    @staticmethod
+    def forward(ctx, x, weight, bias):
+        ctx.save_for_backward(x, weight)
+        out = torch.stack([torch.mv(x[i], weight[i, :, 0]) for i in range(len(x))])
+        return out[..., None] + bias
+
+    @staticmethod
+    def backward(ctx, grad):
+        x, weight = ctx.saved_tensors
+        grad_x = grad * weight.transpose(1, 2) if ctx.needs_input_grad[0] else None
+        grad_w = (torch.stack([torch.mv(x[i].T, grad[i, :, 0]) for i in range(len(x))])[..., None]
+                  if ctx.needs_input_grad[1] else None)
+        grad_b = grad.sum(1, keepdim=True) if ctx.needs_input_grad[2] else None
+        return grad_x, grad_w, grad_b
 
 
 class StackedMLP(nn.Module):
@@ -247,10 +272,12 @@ class StackedMLP(nn.Module):
                                     for a, b in zip(sizes[:-1], sizes[1:], strict=True))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        for i, layer in enumerate(self.layers):
-            x = layer(x)
-            if i < len(self.layers) - 1:
-                x = torch.relu(x)
+        return self.after_first(self.layers[0](x))
+
+    def after_first(self, x: torch.Tensor) -> torch.Tensor:
+        """The rest of the MLP from the first layer's output (before its activation)."""
+        for layer in self.layers[1:]:
+            x = layer(torch.relu(x))
         return x
 
 
@@ -508,9 +535,12 @@ class Learner:
         self.update_credit = 0.0  # fractional updates carried between env steps
         if not training:
             return
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.lr)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.lr)
-        self.scheduler_opt = (torch.optim.Adam(self.scheduler.parameters(), lr=config.lr)
+        # fused: one kernel per parameter group instead of a dozen foreach ops; a third of
+        # the time of the optimiser steps on these small tensors
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.lr, fused=True)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.lr, fused=True)
+        self.scheduler_opt = (torch.optim.Adam(self.scheduler.parameters(), lr=config.lr,
+                                               fused=True)
                               if self.scheduler is not None else None)
 
     # ------------------------------------------------------------------ acting
@@ -550,10 +580,11 @@ class Learner:
 
     # ------------------------------------------------------------------ updating
 
-    def _sched_features(self, obs: torch.Tensor, assigned: torch.Tensor | None = None
-                        ) -> torch.Tensor:
-        """T^sch features (B, n, 3) for obs; ``assigned`` None: the scheduler's own choice."""
-        robots, tasks, _ = self.split(obs)
+    def _sched_features(self, obs: torch.Tensor, assigned: torch.Tensor | None = None,
+                        split: tuple | None = None) -> torch.Tensor:
+        """T^sch features (B, n, 3) for obs; ``assigned`` None: the scheduler's own choice;
+        ``split``: ``self.split(obs)`` when the caller has it already."""
+        robots, tasks, _ = split if split is not None else self.split(obs)
         if assigned is None:
             with torch.no_grad():
                 assigned = decode(self.scheduler.logits(robots, tasks), self.config.decode)
@@ -562,6 +593,8 @@ class Learner:
     def update(self, stats: UpdateStats) -> None:
         """One gradient step of every critic, every actor, the scheduler, and the targets."""
         batch = self.buffer.sample(self.config.batch_size, self.gen)
+        if self.scheduler is not None:  # the critic, actor and scheduler steps all read it
+            batch["split"] = self.split(batch["obs"])
         critic_loss = self._critic_step(batch)
         actor_loss = self._actor_step(batch)
         if self.scheduler is not None:
@@ -600,7 +633,7 @@ class Learner:
             target = reward + cfg.gamma * self.target_critic(
                 next_x.expand(n, -1, -1))  # (n, B, 1)
         # The critic sees the tasks that were scheduled when the actions were taken.
-        sched = self._sched_features(b["obs"], b["assigned"]) if use_sched else None
+        sched = self._sched_features(b["obs"], b["assigned"], b["split"]) if use_sched else None
         q = self.critic(self._critic_input(b["obs"], b["action"], sched).expand(n, -1, -1))
         critic_loss = ((q - target) ** 2).mean(dim=(1, 2)).sum()  # sum of per-robot MSEs
         self.critic_opt.zero_grad(set_to_none=True)
@@ -613,19 +646,18 @@ class Learner:
         """Actor i maximises Q_i with a_i = mu_i(o_i, T_i^sch) and the others' actions from
         the buffer (eqs. 1-2); the mask puts robot i's fresh action only into critic i."""
         cfg, n = self.config, self.dims.n
-        now_sched = self._sched_features(b["obs"]) if self.scheduler is not None else None
+        now_sched = (self._sched_features(b["obs"], split=b["split"])
+                     if self.scheduler is not None else None)
         actor_in = b["obs"] if now_sched is None else torch.cat([b["obs"], now_sched], -1)
         pre_tanh = self.actor(actor_in.transpose(0, 1))  # (n, B, 2)
         fresh = torch.tanh(pre_tanh).transpose(0, 1)  # (B, n, 2)
         eye = torch.eye(n)[:, None, :, None]  # (critic i, 1, robot k, 1)
         joint = eye * fresh[None] + (1 - eye) * b["action"][None]  # (n, B, n, 2)
-        parts = [b["obs"].flatten(1).expand(n, -1, -1), joint.flatten(2)]
-        if now_sched is not None:
-            parts.append(now_sched.flatten(1).expand(n, -1, -1))
         critic_params = list(self.critic.parameters())
         for p in critic_params:  # the actor step needs no critic weight gradients (saves ~15%)
             p.requires_grad_(False)
-        actor_q = self.critic(torch.cat(parts, dim=-1))
+        actor_q = self.critic.after_first(self._first_layer_with_actions(
+            b["obs"], joint.flatten(2), now_sched))
         actor_loss = (-actor_q.mean(dim=(1, 2)).sum()
                       + cfg.actor_reg * (pre_tanh ** 2).mean(dim=(1, 2)).sum())
         self.actor_opt.zero_grad(set_to_none=True)
@@ -636,14 +668,29 @@ class Learner:
         self.actor_opt.step()
         return float(actor_loss.detach())
 
+    def _first_layer_with_actions(self, obs, joint, sched) -> torch.Tensor:
+        """The critics' first layer (n, B, units) on (obs, joint (n, B, 2n), sched): what
+        ``_critic_input`` would give, with the obs and T^sch rows of the weights applied
+        outside autograd, so the backward pass reaches only the 2n action inputs (not all
+        of the critic's inputs: a third of the actor step's time)."""
+        first = self.critic.layers[0]
+        od, ad = obs.shape[1] * obs.shape[2], joint.shape[2]
+        n = joint.shape[0]
+        with torch.no_grad():
+            fixed = torch.baddbmm(first.bias, obs.flatten(1).expand(n, -1, -1),
+                                  first.weight[:, :od])
+            if sched is not None:
+                fixed = torch.baddbmm(fixed, sched.flatten(1).expand(n, -1, -1),
+                                      first.weight[:, od + ad:])
+        return torch.baddbmm(fixed, joint, first.weight[:, od:od + ad])
+
     def _scheduler_steps(self, b: dict[str, torch.Tensor]) -> float:
         """``scheduler_steps`` steps of the scheduler, the first on the critic's batch;
         returns the last loss."""
         cfg = self.config
         for step in range(cfg.scheduler_steps):
-            obs = b["obs"] if step == 0 else self.buffer.sample(
-                cfg.batch_size, self.gen, ("obs",))["obs"]
-            robots, tasks, _ = self.split(obs)
+            robots, tasks, _ = b["split"] if step == 0 else self.split(self.buffer.sample(
+                cfg.batch_size, self.gen, ("obs",))["obs"])
             loss = self.scheduler_step(robots, tasks)
         return loss
 
