@@ -107,11 +107,30 @@ class _LearnedSolver:
         self._torch = torch
 
     def _check(self, n: int, m: int, tasks: int) -> None:
+        """A problem this checkpoint can rank: its robots and machines, and at most the
+        tasks it was trained on. The scheduler's attention scores any number of tasks, so
+        the later rounds and decisions of serving in sequence (fewer tasks left) are fine;
+        the actors' observation layout is checked in ``act``."""
         d = self.dims
-        if (n, m, tasks) != (d.n, d.m, d.tasks):
+        if (n, m) != (d.n, d.m) or tasks > d.tasks:
             raise InputError(f"checkpoint {self.checkpoint} was trained for {d.n} robots,"
                              f" {d.m} machines, {d.tasks} needing; this scenario has {n},"
                              f" {m}, {tasks}", field=FIELD)
+
+    def _check_obs(self, obs: np.ndarray) -> None:
+        """The observations of the shop the actors were trained on: their shape and the
+        number of needing machines (the tasks the actors' T^sch is read from)."""
+        from planopt.assign.env import ObsLayout
+
+        d = self.dims
+        if obs.shape[1:] != (d.n, d.obs_dim):
+            raise InputError(f"checkpoint {self.checkpoint} expects observations"
+                             f" ({d.n}, {d.obs_dim}), got {tuple(obs.shape[1:])}", field=FIELD)
+        needing = int(round(float(obs[0, 0, ObsLayout(d.n, d.m).needs].sum())))
+        if needing != d.tasks:
+            raise InputError(f"checkpoint {self.checkpoint} was trained for {d.n} robots,"
+                             f" {d.m} machines, {d.tasks} needing; this scenario has"
+                             f" {d.n}, {d.m}, {needing}", field=FIELD)
 
     def plan(self, problem):
         """The t-step assignment: per robot a machine index (-1 = none)."""
@@ -136,11 +155,9 @@ class _LearnedSolver:
         """Actions (B, n, 2) in [-1, 1] for obs (B, n, obs_dim) and the runner's current
         assignment (B, n) (machine indices, -1 = none: that robot gets its argmax task)."""
         torch = self._torch
-        obs_t = torch.as_tensor(np.asarray(obs), dtype=torch.float32)
-        if obs_t.shape[1:] != (self.dims.n, self.dims.obs_dim):
-            raise InputError(f"checkpoint {self.checkpoint} expects observations"
-                             f" ({self.dims.n}, {self.dims.obs_dim}), got"
-                             f" {tuple(obs_t.shape[1:])}", field=FIELD)
+        obs = np.asarray(obs)
+        self._check_obs(obs)
+        obs_t = torch.as_tensor(obs, dtype=torch.float32)
         learner = self._learner
         tasks = torch.zeros(obs_t.shape[:2], dtype=torch.long)
         if learner.scheduler is not None:

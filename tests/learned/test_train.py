@@ -219,3 +219,51 @@ def test_foreign_checkpoints_are_one_line_errors(tmp_path, capsys):
     torch.save({"format": "something else"}, run / "resume.pt")
     assert main(["train", "att-sched", "--out", str(run), "--resume", "--quiet"]) == 2
     assert "is not a resume checkpoint" in capsys.readouterr().err
+
+
+def test_learned_solver_serves_in_sequence_and_refuses_another_shop(tmp_path):
+    # Serving in sequence, the rounds and later decisions rank fewer tasks than the
+    # scheduler was trained on (its attention takes any number); the actors drive to each
+    # route's current stop. A shop with another number of needing machines is refused.
+    import planopt
+
+    world = AssignWorldSpec(steps=6, robots=2, serve="sequence")
+    train(tiny("att-sched", episodes=4), world, tmp_path, quiet=True)
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(
+        "kind: robot_assignment\nepisodes: 2\nseed: 3\n"
+        "world: {steps: 6, robots: 2, serve: sequence}\n"
+        "solver: {name: att-sched, reassign_every: 2,"
+        f" options: {{checkpoint: {tmp_path}/policy.pt}}}}\n")
+    result = planopt.solve(planopt.load(scenario))
+    assert result.decisions and all(d.status == "feasible" for d in result.decisions)
+    first = result.decisions[0]
+    # every waiting task is on exactly one route, the 3 tasks over the 2 robots' routes
+    assert sorted(j for route in first.plan for j in route) == sorted(
+        {j for route in first.plan for j in route}) and sum(map(len, first.plan)) == 3
+    other = tmp_path / "other.yaml"
+    other.write_text(scenario.read_text().replace(
+        "serve: sequence}", "serve: sequence, machines: {layout: rows, rows: 2, cols: 3,"
+        " needing: 2}}"))
+    with pytest.raises(InputError, match="trained for 2 robots, 6 machines, 3 needing"):
+        planopt.solve(planopt.load(other))
+
+
+def test_scalar_head_and_split_first_layer_match_the_plain_layers():
+    # The speed-ups of the update compute the same numbers as the plain batched layers.
+    from learned.attsched import _ScalarHead
+
+    gen = torch.Generator().manual_seed(0)
+    x = torch.randn(3, 7, 5, dtype=torch.float64, generator=gen, requires_grad=True)
+    w = torch.randn(3, 5, 1, dtype=torch.float64, generator=gen, requires_grad=True)
+    b = torch.randn(3, 1, 1, dtype=torch.float64, generator=gen, requires_grad=True)
+    assert torch.autograd.gradcheck(_ScalarHead.apply, (x, w, b))
+    torch.testing.assert_close(_ScalarHead.apply(x, w, b), torch.baddbmm(b, x, w))
+    learner = Learner(tiny("att-sched"), Dims(3, 6, 3, 20))
+    obs = torch.randn(16, 3, 20, generator=gen)
+    action = torch.rand(3, 16, 6, generator=gen) * 2 - 1
+    sched = torch.randn(16, 3, 3, generator=gen)
+    whole = torch.cat([obs.flatten(1).expand(3, -1, -1), action,
+                       sched.flatten(1).expand(3, -1, -1)], -1)
+    torch.testing.assert_close(learner._first_layer_with_actions(obs, action, sched),
+                               learner.critic.layers[0](whole))
