@@ -11,7 +11,8 @@ description: >-
   tasks, reassigned every 10 steps), the paper's shop with a wall and two pillars (where
   the learned actors trained too), and two shop floors where every task is served in
   sequence along shortest paths: the large shop with aisles, and a floor with a wall and
-  pillars. Every solver is scored by the same evaluator.
+  pillars (att-sched there with checkpoints trained on each floor, serving in rounds).
+  Every solver is scored by the same evaluator.
 seeds: 5
 solvers:
   uav_search: all
@@ -48,13 +49,22 @@ scenarios:
     exclude: [att-sched, maddpg]
   - scenario: ../jobshop_aisles.yaml
     label: jobshop-aisles
-    # every task served in sequence; milp and routing stop at the time limit
+    # every task served in sequence; milp and routing stop at the time limit; att-sched
+    # serves in rounds with a checkpoint trained on this floor (10,000 episodes)
     overrides: {solver.time_limit: 0.2}
-    exclude: [att-sched, maddpg]
+    solvers: [hungarian, milp, lp, qp, nearest, priority, routing, size-free,
+              {name: att-sched, label: "att-sched (trained on this floor, ours)",
+               options: {checkpoint: att-sched-aisles.pt}},
+              {name: att-sched, label: "att-sched routes, path controller (ours)",
+               options: {checkpoint: att-sched-aisles.pt, actor: controller}}]
   - scenario: ../jobshop_obstacles.yaml
     label: jobshop-obstacles
     overrides: {solver.time_limit: 0.2, episodes: 10}
-    exclude: [att-sched, maddpg]
+    solvers: [hungarian, milp, lp, qp, nearest, priority, routing, size-free,
+              {name: att-sched, label: "att-sched (trained on this floor, ours)",
+               options: {checkpoint: att-sched-obstacles.pt}},
+              {name: att-sched, label: "att-sched routes, path controller (ours)",
+               options: {checkpoint: att-sched-obstacles.pt, actor: controller}}]
 training:                         # planopt train's logs (its log.csv), one per seed
   - label: "Att-Sched (paper's loss, argmax decoding)"
     logs: "../../../reports/training/logs/att-sched-seed*.csv"
