@@ -243,8 +243,8 @@ class _ScalarHead(torch.autograd.Function):
     """A stacked layer with one output (a critic's Q): (n, B, k) @ (n, k, 1) + (n, 1, 1).
 
     Why: a batched matmul with one output column (and its two backward matmuls) takes
-    MKL's slow path, about 2 ms of a 30 ms update; per-robot matrix-vector products and a
-    broadcast product give the same numbers in a fifth of the time."""
+    MKL's slow path, about 2 ms of a 30 ms update; per-robot matrix-vector products give
+    the same numbers, the forward pass in about a third of the time."""
 
     @staticmethod
     def forward(ctx, x, weight, bias):
@@ -671,8 +671,8 @@ class Learner:
     def _first_layer_with_actions(self, obs, joint, sched) -> torch.Tensor:
         """The critics' first layer (n, B, units) on (obs, joint (n, B, 2n), sched): what
         ``_critic_input`` would give, with the obs and T^sch rows of the weights applied
-        outside autograd, so the backward pass reaches only the 2n action inputs (not all
-        of the critic's inputs: a third of the actor step's time)."""
+        outside autograd, so the backward pass reaches only the 2n action inputs (the
+        backward matmul into all of the critic's inputs took a sixth of the actor step)."""
         first = self.critic.layers[0]
         od, ad = obs.shape[1] * obs.shape[2], joint.shape[2]
         n = joint.shape[0]
