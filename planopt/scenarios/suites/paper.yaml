@@ -44,9 +44,14 @@ scenarios:
               size-free]
   - scenario: ../jobshop_large.yaml
     label: jobshop-large
-    # att-sched's and maddpg's checkpoints are trained for 3 robots and 3 tasks; size-free
-    # (one scorer for any shop) runs here with the same checkpoint
-    exclude: [att-sched, maddpg]
+    # the committed att-sched and maddpg checkpoints are for 3 robots and 3 tasks; size-free
+    # (one scorer for any shop) runs here with the same checkpoint, the cost-aware att-sched
+    # with one trained on this shop (10,000 episodes)
+    solvers: [hungarian, milp, lp, qp, nearest, priority, routing, size-free,
+              {name: att-sched, label: "att-sched (cost-aware, task reward, trained on this shop, ours)",
+               options: {checkpoint: att-sched-large.pt}},
+              {name: att-sched, label: "att-sched (cost-aware, trained on this shop), controller (ours)",
+               options: {checkpoint: att-sched-large.pt, actor: controller}}]
   - scenario: ../jobshop_aisles.yaml
     label: jobshop-aisles
     # every task served in sequence; milp and routing stop at the time limit; att-sched
