@@ -580,11 +580,11 @@ class Learner:
 
     # ------------------------------------------------------------------ updating
 
-    def _sched_features(self, obs: torch.Tensor, assigned: torch.Tensor | None = None,
-                        split: tuple | None = None) -> torch.Tensor:
-        """T^sch features (B, n, 3) for obs; ``assigned`` None: the scheduler's own choice;
-        ``split``: ``self.split(obs)`` when the caller has it already."""
-        robots, tasks, _ = split if split is not None else self.split(obs)
+    def _sched_features(self, split: tuple, assigned: torch.Tensor | None = None
+                        ) -> torch.Tensor:
+        """T^sch features (B, n, 3) for ``split`` = ``self.split(obs)``; ``assigned`` None:
+        the scheduler's own choice."""
+        robots, tasks, _ = split
         if assigned is None:
             with torch.no_grad():
                 assigned = decode(self.scheduler.logits(robots, tasks), self.config.decode)
@@ -623,7 +623,7 @@ class Learner:
         cfg, n = self.config, self.dims.n
         use_sched = self.scheduler is not None
         with torch.no_grad():
-            next_sched = self._sched_features(b["next_obs"]) if use_sched else None
+            next_sched = self._sched_features(self.split(b["next_obs"])) if use_sched else None
             next_in = b["next_obs"] if next_sched is None else torch.cat(
                 [b["next_obs"], next_sched], -1)
             next_action = torch.tanh(self.target_actor(next_in.transpose(0, 1))).transpose(0, 1)
@@ -633,7 +633,7 @@ class Learner:
             target = reward + cfg.gamma * self.target_critic(
                 next_x.expand(n, -1, -1))  # (n, B, 1)
         # The critic sees the tasks that were scheduled when the actions were taken.
-        sched = self._sched_features(b["obs"], b["assigned"], b["split"]) if use_sched else None
+        sched = self._sched_features(b["split"], b["assigned"]) if use_sched else None
         q = self.critic(self._critic_input(b["obs"], b["action"], sched).expand(n, -1, -1))
         critic_loss = ((q - target) ** 2).mean(dim=(1, 2)).sum()  # sum of per-robot MSEs
         self.critic_opt.zero_grad(set_to_none=True)
@@ -646,8 +646,7 @@ class Learner:
         """Actor i maximises Q_i with a_i = mu_i(o_i, T_i^sch) and the others' actions from
         the buffer (eqs. 1-2); the mask puts robot i's fresh action only into critic i."""
         cfg, n = self.config, self.dims.n
-        now_sched = (self._sched_features(b["obs"], split=b["split"])
-                     if self.scheduler is not None else None)
+        now_sched = self._sched_features(b["split"]) if self.scheduler is not None else None
         actor_in = b["obs"] if now_sched is None else torch.cat([b["obs"], now_sched], -1)
         pre_tanh = self.actor(actor_in.transpose(0, 1))  # (n, B, 2)
         fresh = torch.tanh(pre_tanh).transpose(0, 1)  # (B, n, 2)

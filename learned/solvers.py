@@ -113,9 +113,13 @@ class _LearnedSolver:
         the actors' observation layout is checked in ``act``."""
         d = self.dims
         if (n, m) != (d.n, d.m) or tasks > d.tasks:
-            raise InputError(f"checkpoint {self.checkpoint} was trained for {d.n} robots,"
-                             f" {d.m} machines, {d.tasks} needing; this scenario has {n},"
-                             f" {m}, {tasks}", field=FIELD)
+            self._refuse(n, m, tasks)
+
+    def _refuse(self, n: int, m: int, tasks: int) -> None:
+        d = self.dims
+        raise InputError(f"checkpoint {self.checkpoint} was trained for {d.n} robots,"
+                         f" {d.m} machines, {d.tasks} needing; this scenario has {n},"
+                         f" {m}, {tasks}", field=FIELD)
 
     def _check_obs(self, obs: np.ndarray) -> None:
         """The observations of the shop the actors were trained on: their shape and the
@@ -128,9 +132,7 @@ class _LearnedSolver:
                              f" ({d.n}, {d.obs_dim}), got {tuple(obs.shape[1:])}", field=FIELD)
         needing = int(round(float(obs[0, 0, ObsLayout(d.n, d.m).needs].sum())))
         if needing != d.tasks:
-            raise InputError(f"checkpoint {self.checkpoint} was trained for {d.n} robots,"
-                             f" {d.m} machines, {d.tasks} needing; this scenario has"
-                             f" {d.n}, {d.m}, {needing}", field=FIELD)
+            self._refuse(d.n, d.m, needing)
 
     def plan(self, problem):
         """The t-step assignment: per robot a machine index (-1 = none)."""
