@@ -20,29 +20,35 @@ class ConflictTracker:
         self.window = window
         h, n = window.horizon, window.n_cells
         self.occupied = np.zeros((h, n), dtype=bool)
+        # before[t, c]: a taken path stood on c one step before step t + 1. Only a candidate
+        # entering such a cell can swap with that UAV, so just those few get the exact check.
+        self.before = np.zeros((h, n), dtype=bool)
         self.steps = np.arange(h)
+        self.start_cell = window.start_cell
         # per taken path, its H moves reversed (to * N + from): a candidate making one of
         # them at the same step swaps with that UAV
         self.reversed_moves: list[np.ndarray] = []
 
     def _with_start(self, i: int, paths: np.ndarray) -> np.ndarray:
-        start = np.full((len(paths), 1), self.window.start_cell[i])
+        start = np.full((len(paths), 1), self.start_cell[i])
         return np.concatenate([start, paths], axis=1)
 
     def add(self, i: int, k: int) -> None:
         full = self._with_start(i, self.window.paths[i][k:k + 1])[0]
         self.occupied[self.steps, full[1:]] = True
+        self.before[self.steps, full[:-1]] = True
         self.reversed_moves.append(full[1:] * self.window.n_cells + full[:-1])
 
     def free(self, i: int) -> np.ndarray:
         """(K_i,) bool: UAV i's paths with no conflict against the added ones."""
         paths = self.window.paths[i]
-        ok = ~self.occupied[self.steps[None, :], paths].any(axis=1)
-        if self.reversed_moves:  # a handful of taken moves: broadcasting beats np.isin
-            full = self._with_start(i, paths)
-            moves = full[:, :-1] * self.window.n_cells + full[:, 1:]        # (K, H)
+        ok = ~self.occupied[self.steps, paths].any(axis=1)
+        rows = np.flatnonzero(ok & self.before[self.steps, paths].any(axis=1))
+        if len(rows):  # a handful of taken moves: broadcasting beats np.isin
+            full = self._with_start(i, paths[rows])
+            moves = full[:, :-1] * self.window.n_cells + full[:, 1:]        # (R, H)
             taken = np.stack(self.reversed_moves, axis=1)                    # (H, E)
-            ok &= ~(moves[:, :, None] == taken[None]).any(axis=(1, 2))
+            ok[rows] = ~(moves[:, :, None] == taken[None]).any(axis=(1, 2))
         return ok
 
 

@@ -16,7 +16,6 @@ from planopt.search.grid import (
     HEADINGS,
     footprint_offsets,
     heading_changes,
-    in_grid,
     viable_states,
 )
 
@@ -38,6 +37,16 @@ def path_offsets(heading: int, horizon: int, max_turn_deg: int) -> tuple[np.ndar
     for a in (offsets, headings):
         a.setflags(write=False)
     return offsets, headings
+
+
+@cache
+def path_extents(heading: int, horizon: int, max_turn_deg: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each path's bounding box over steps 1..H: the least and the greatest offsets (K, 2)."""
+    offsets, _ = path_offsets(heading, horizon, max_turn_deg)
+    out = (offsets.min(axis=1), offsets.max(axis=1))
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 @cache
@@ -69,6 +78,17 @@ def _far_from_edges(xy, reach: int, shape: tuple[int, int]) -> bool:
     return reach <= x < lx - reach and reach <= y < ly - reach
 
 
+@cache
+def _trap_depth(shape: tuple[int, int], max_turn_deg: int) -> int:
+    """Cells from the edges within which some state is not viable (1 + the deepest one's
+    distance to the nearest edge; 0 if every state is viable)."""
+    ly, lx = shape
+    ys, xs, _ = np.nonzero(~viable_states(shape, max_turn_deg))
+    if len(xs) == 0:
+        return 0
+    return 1 + int(np.minimum.reduce([xs, lx - 1 - xs, ys, ly - 1 - ys]).max())
+
+
 def feasible_paths(xy: tuple[int, int], heading: int, horizon: int, max_turn_deg: int,
                    shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The paths a UAV at cell ``xy`` with ``heading`` may fly: inside the grid at every step
@@ -78,10 +98,16 @@ def feasible_paths(xy: tuple[int, int], heading: int, horizon: int, max_turn_deg
     """
     offsets, headings = path_offsets(heading, horizon, max_turn_deg)
     cells = offsets + np.asarray(xy)
+    if _far_from_edges(xy, horizon + _trap_depth(shape, max_turn_deg), shape):
+        return np.arange(len(cells)), cells, headings  # every end state is viable
     if _far_from_edges(xy, horizon, shape):  # no path can leave the grid
         keep = np.arange(len(cells))
-    else:
-        keep = np.flatnonzero(in_grid(cells, shape).all(axis=1))
+    else:  # a path stays in the grid iff its bounding box does
+        lo, hi = path_extents(heading, horizon, max_turn_deg)
+        x, y = int(xy[0]), int(xy[1])
+        ly, lx = shape
+        keep = np.flatnonzero((lo[:, 0] >= -x) & (lo[:, 1] >= -y) & (hi[:, 0] < lx - x)
+                              & (hi[:, 1] < ly - y))
     end = cells[keep, -1]
     viable = viable_states(shape, max_turn_deg)[end[:, 1], end[:, 0], headings[keep, -1]]
     if len(keep) == len(cells) and viable.all():  # the usual case away from the edges
@@ -101,14 +127,32 @@ def _flat_coverage(heading: int, horizon: int, max_turn_deg: int, radius: int,
     return flat
 
 
+@cache
+def _split_coverage(heading: int, horizon: int, max_turn_deg: int,
+                    radius: int) -> tuple[np.ndarray, np.ndarray]:
+    """``coverage_offsets`` as contiguous int32 dx and dy arrays (K, C): the bounds check near
+    the grid's edges reads them faster than strided (x, y) pairs."""
+    off = coverage_offsets(heading, horizon, max_turn_deg, radius)
+    out = (np.ascontiguousarray(off[..., 0], dtype=np.int32),
+           np.ascontiguousarray(off[..., 1], dtype=np.int32))
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
 def covered_cells(xy: tuple[int, int], heading: int, horizon: int, max_turn_deg: int,
                   radius: int, shape: tuple[int, int], keep: np.ndarray) -> np.ndarray:
     """(K', C) flat indices of the distinct cells each kept path observes, -1 as padding."""
-    lx = shape[1]
+    ly, lx = shape
     x, y = int(xy[0]), int(xy[1])
     if _far_from_edges(xy, horizon + radius, shape):  # no footprint can leave the grid
         flat = _flat_coverage(heading, horizon, max_turn_deg, radius, lx)
         flat = flat if len(keep) == len(flat) else flat[keep]  # all kept: no copy
         return np.where(flat != _FLAT_PAD, flat + (y * lx + x), -1)
-    pts = coverage_offsets(heading, horizon, max_turn_deg, radius)[keep] + np.asarray(xy)
-    return np.where(in_grid(pts, shape), pts[..., 1] * lx + pts[..., 0], -1)
+    dx, dy = _split_coverage(heading, horizon, max_turn_deg, radius)
+    if len(keep) != len(dx):
+        dx, dy = dx[keep], dy[keep]
+    cx, cy = dx + np.int32(x), dy + np.int32(y)  # int32: the padding 2^30 does not overflow
+    # as unsigned, a negative coordinate is huge: one comparison per axis checks both bounds
+    inside = (cx.view(np.uint32) < lx) & (cy.view(np.uint32) < ly)
+    return np.where(inside, cy.astype(np.int64) * lx + cx, -1)

@@ -62,3 +62,30 @@ def test_covered_cells_are_union_of_footprints():
         got = cov[k][cov[k] >= 0]
         assert len(got) == len(set(got.tolist()))
         assert set(got.tolist()) == expected
+
+
+@pytest.mark.parametrize(("turn", "horizon"), [(45, 3), (90, 2)])
+def test_paths_and_coverage_match_their_definition_at_every_state(turn, horizon):
+    """The shortcuts by the grid's edges (bounding boxes, the trap depth, split offsets)
+    give exactly the paths that stay in the grid and end viable, and their clipped
+    footprints, from every cell and heading of a small grid."""
+    shape, radius = (11, 13), 2
+    ly, lx = shape
+    viable = viable_states(shape, turn)
+    for x in range(lx):
+        for y in range(ly):
+            for heading in range(8):
+                offsets, heads = path_offsets(heading, horizon, turn)
+                cells = offsets + np.array([x, y])
+                inside = ((cells >= 0) & (cells < [lx, ly])).all(axis=(1, 2))
+                ends = cells[:, -1].clip(0, [lx - 1, ly - 1])
+                want = np.flatnonzero(inside & viable[ends[:, 1], ends[:, 0], heads[:, -1]])
+                keep, got_cells, _ = feasible_paths((x, y), heading, horizon, turn, shape)
+                assert np.array_equal(keep, want)
+                cov = covered_cells((x, y), heading, horizon, turn, radius, shape, keep)
+                for k, path in zip(cov, got_cells, strict=True):
+                    expected = {(cy + dy) * lx + cx + dx for cx, cy in path
+                                for dx in range(-radius, radius + 1)
+                                for dy in range(-radius, radius + 1)
+                                if 0 <= cx + dx < lx and 0 <= cy + dy < ly}
+                    assert set(k[k >= 0].tolist()) == expected
