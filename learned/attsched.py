@@ -131,10 +131,10 @@ class Config:
     checkpoint_every: int = 10_000
     """Training episodes between resume checkpoints (also written at the end)."""
     threads: int = 1
-    """torch.set_num_threads for the run. 1: these matrices are small; on an idle 2-core
-    machine 2 threads run the Table-1 schedule in 155 s instead of 188 s, but on a shared
-    one a second thread oversubscribes the cores (measured 10x slower). Runs are
-    reproducible at a fixed thread count, not across counts."""
+    """torch.set_num_threads for the run. 1: these matrices are small, and a second thread
+    gains up to a fifth on an idle 2-core machine (README: "Training time") but
+    oversubscribes a shared one (measured 10x slower). Runs are reproducible at a fixed
+    thread count, not across counts."""
 
     def __post_init__(self) -> None:
         problems = self.problems()
