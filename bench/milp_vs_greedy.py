@@ -53,7 +53,7 @@ def _ci(values) -> str:
     return f"{mean:.2f} ± {half or 0.0:.2f}"
 
 
-def main(argv: list[str] | None = None) -> None:
+def _parse(argv) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="planopt bench milp_vs_greedy")
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--steps", type=int, default=200)
@@ -63,42 +63,39 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--horizon", type=int, default=4)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="scenario override, e.g. objective.mode=paper")
-    args = parser.parse_args(argv)
-    extra = parse_set_pairs(args.set)
-    rows = []
-    for seed in range(args.first_seed, args.first_seed + args.seeds):
-        overrides = {**extra, "seed": seed, "steps": args.steps,
-                     "solver.time_limit": args.time_limit, "solver.horizon": args.horizon}
-        started = time.perf_counter()
-        milp_run = planopt.solve(planopt.load(None, overrides={
-            **overrides, "solver.name": "milp", "solver.options": {"workers": args.workers}}))
-        milp_s = time.perf_counter() - started
-        greedy = _GreedyWithGap(args.time_limit, args.workers)
-        # the greedy solver that also asks the MILP for a bound: run through the model
-        greedy_run = run_scenario(planopt.load(None, overrides=overrides), solver=greedy)
-        milp_status = [d.status for d in milp_run.decisions]
-        rows.append({
-            "seed": seed,
-            "milp_captured": milp_run.metrics.targets_captured,
-            "greedy_captured": greedy_run.metrics.targets_captured,
-            "milp_false": milp_run.metrics.false_alarms,
-            "greedy_false": greedy_run.metrics.false_alarms,
-            "greedy_gap": float(np.mean(greedy.gaps)),
-            "greedy_gap_max": float(np.max(greedy.gaps)),
-            "proven": float(np.mean(greedy.proven)),
-            "milp_optimal": milp_status.count("optimal") / len(milp_status),
-            "milp_bounded": sum(d.bound is not None for d in milp_run.decisions)
-            / len(milp_run.decisions),
-            "milp_decision_median_s": milp_run.timing.decision_median_s,
-            "milp_s": milp_s,
-        })
-        r = rows[-1]
-        print(f"seed {seed}: captured milp {r['milp_captured']} greedy {r['greedy_captured']};"
-              f" false alarms milp {r['milp_false']} greedy {r['greedy_false']};"
-              f" greedy gap mean {100 * r['greedy_gap']:.2f} % max"
-              f" {100 * r['greedy_gap_max']:.2f} %; milp optimal"
-              f" {100 * r['milp_optimal']:.0f} % of decisions, median"
-              f" {r['milp_decision_median_s']:.2f} s", flush=True)
+    return parser.parse_args(argv)
+
+
+def one_seed(seed: int, args: argparse.Namespace, extra: dict) -> dict:
+    """One seed's milp episode and greedy episode (with milp's bound on each greedy window)."""
+    overrides = {**extra, "seed": seed, "steps": args.steps,
+                 "solver.time_limit": args.time_limit, "solver.horizon": args.horizon}
+    started = time.perf_counter()
+    milp_run = planopt.solve(planopt.load(None, overrides={
+        **overrides, "solver.name": "milp", "solver.options": {"workers": args.workers}}))
+    milp_s = time.perf_counter() - started
+    greedy = _GreedyWithGap(args.time_limit, args.workers)
+    # the greedy solver that also asks the MILP for a bound: run through the model
+    greedy_run = run_scenario(planopt.load(None, overrides=overrides), solver=greedy)
+    milp_status = [d.status for d in milp_run.decisions]
+    return {
+        "seed": seed,
+        "milp_captured": milp_run.metrics.targets_captured,
+        "greedy_captured": greedy_run.metrics.targets_captured,
+        "milp_false": milp_run.metrics.false_alarms,
+        "greedy_false": greedy_run.metrics.false_alarms,
+        "greedy_gap": float(np.mean(greedy.gaps)),
+        "greedy_gap_max": float(np.max(greedy.gaps)),
+        "proven": float(np.mean(greedy.proven)),
+        "milp_optimal": milp_status.count("optimal") / len(milp_status),
+        "milp_bounded": sum(d.bound is not None for d in milp_run.decisions)
+        / len(milp_run.decisions),
+        "milp_decision_median_s": milp_run.timing.decision_median_s,
+        "milp_s": milp_s,
+    }
+
+
+def _summary(rows: list[dict], args: argparse.Namespace) -> None:
     print(f"\nover {len(rows)} seeds x {args.steps} steps (default scenario, H ="
           f" {args.horizon}, milp time limit {args.time_limit} s, {args.workers} worker(s));"
           " mean ± 95% CI")
@@ -118,6 +115,21 @@ def main(argv: list[str] | None = None) -> None:
           f" {100 * np.mean([r['milp_bounded'] for r in rows]):.1f} %; median decision"
           f" {np.median([r['milp_decision_median_s'] for r in rows]):.3f} s")
 
+
+def main(argv: list[str] | None = None) -> None:
+    args = _parse(argv)
+    extra = parse_set_pairs(args.set)
+    rows = []
+    for seed in range(args.first_seed, args.first_seed + args.seeds):
+        rows.append(one_seed(seed, args, extra))
+        r = rows[-1]
+        print(f"seed {seed}: captured milp {r['milp_captured']} greedy {r['greedy_captured']};"
+              f" false alarms milp {r['milp_false']} greedy {r['greedy_false']};"
+              f" greedy gap mean {100 * r['greedy_gap']:.2f} % max"
+              f" {100 * r['greedy_gap_max']:.2f} %; milp optimal"
+              f" {100 * r['milp_optimal']:.0f} % of decisions, median"
+              f" {r['milp_decision_median_s']:.2f} s", flush=True)
+    _summary(rows, args)
 
 if __name__ == "__main__":
     sys.exit(run(main))

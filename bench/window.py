@@ -55,6 +55,13 @@ def run_suite(suite: str, n_windows: int, workers: int, limit: float | None = No
         others = "; ".join(f"{s} {out[s].solve_s:.2f} s" for s in solvers if s != "milp")
         print(f"  [{suite} step {state.step:3d}] milp {m.status} gap {100 * m.gap:.3f} %"
               f" in {m.solve_s:.2f} s (CPU {cpu['milp']:.2f} s); {others}", flush=True)
+    _report(suite, rows, solvers, scenario, every=every, horizon=horizon, limit=limit,
+            workers=workers, relative_gap=relative_gap)
+
+
+def _report(suite: str, rows: list[dict], solvers: tuple[str, ...], scenario, *, every: int,
+            horizon: int, limit: float, workers: int, relative_gap: float) -> None:
+    """The suite's table: each solver's share of the best bound, gaps and times."""
     bounded = [s for s in ("milp", "lp", "qp") if s in solvers]
     best = np.array([min(r[s].bound for s in bounded) for r in rows])
     print(f"\n{suite}: {len(rows)} windows every {every} steps of a greedy episode,"
