@@ -453,7 +453,7 @@ class ReplayBuffer:
                keys: tuple[str, ...] | None = None) -> dict[str, torch.Tensor]:
         """``batch_size`` transitions drawn uniformly with replacement (only ``keys``)."""
         idx = torch.randint(0, self.size, (batch_size,), generator=generator)
-        return {k: self.data[k][idx] for k in keys or self.data}
+        return {k: self.data[k].index_select(0, idx) for k in keys or self.data}
 
     def state_dict(self) -> dict[str, Any]:
         return {"size": self.size, "cursor": self.cursor,
