@@ -24,13 +24,12 @@ class ConflictTracker:
         # entering such a cell can swap with that UAV, so just those few get the exact check.
         self.before = np.zeros((h, n), dtype=bool)
         self.steps = np.arange(h)
-        self.start_cell = window.start_cell
         # per taken path, its H moves reversed (to * N + from): a candidate making one of
         # them at the same step swaps with that UAV
         self.reversed_moves: list[np.ndarray] = []
 
     def _with_start(self, i: int, paths: np.ndarray) -> np.ndarray:
-        start = np.full((len(paths), 1), self.start_cell[i])
+        start = np.full((len(paths), 1), self.window.start_cell[i])
         return np.concatenate([start, paths], axis=1)
 
     def add(self, i: int, k: int) -> None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -67,8 +68,9 @@ class Window(TeamOnGrid):
     mode: str = "paper"                     # objective mode: paper | confirm
     handoff: dict | None = None             # the hand-off assignment (mode confirm)
 
-    @property
+    @cached_property  # read once per UAV and candidate set by the conflict checks
     def start_cell(self) -> np.ndarray:
+        """(n,) flat index of each UAV's start cell."""
         return self.start_xy[:, 1] * self.shape[1] + self.start_xy[:, 0]
 
     def path_counts(self) -> list[int]:
