@@ -15,6 +15,7 @@ BENCH = Path(__file__).resolve().parents[1] / "bench"
      "--set", "steps=3", "--first-seed", "5", "--variant", "objective.confirm.w_hold=10"],
     ["milp_vs_greedy.py", "--seeds", "1", "--steps", "2"],
     ["search_diagnosis.py", "--seeds", "1", "--jobs", "1", "--set", "steps=5"],
+    ["search_headroom.py", "--seeds", "1", "--jobs", "1", "--set", "steps=20"],
     ["cpsat_builder.py", "--windows", "1"],
     ["assign.py", "--repeats", "1", "--size", "5"],
     ["env.py", "--repeats", "1", "--steps", "3"],
