@@ -16,7 +16,9 @@ could gain from better inference, and how much at most.
   radars), so no radar pass over a target goes unnoticed;
 - ``true suspects + cue sensor sees``: both;
 - ``track after cue sensor``: the suspects are every live target that has ever been in a
-  cue sensor's footprint, at its true cell now (perfect tracking once discovered);
+  cue sensor's footprint, at its true cell now (perfect tracking once discovered); with
+  ``--track-steps K``, only those seen within the last K steps (how soon the knowledge
+  must be used);
 - ``track after any sensor``: the same for every footprint;
 - ``oracle``: the reference solver, told every live target from the start.
 
@@ -33,6 +35,7 @@ import numpy as np
 from _util import print_table, run  # bench/ is the script's folder: on sys.path
 
 import planopt
+from planopt.errors import InputError
 from planopt.scenario import DEFAULT_SCENARIO, parse_set_pairs
 from planopt.search import cue, episode
 from planopt.stats import mean_ci
@@ -48,7 +51,9 @@ class _Truth:
     mass = 0.3
     xy = np.zeros((0, 2), dtype=int)  # (k, 2) every target's cell, live or not
     alive = np.zeros(0, dtype=bool)
-    ever = np.zeros(0, dtype=bool)  # (k,) in a tracked sensor's footprint at some step
+    last_seen = np.zeros(0)  # (k,) the last step in a tracked sensor's footprint (-inf: never)
+    t = 0
+    track_steps = np.inf  # how long after its last sighting a target stays tracked
 
 
 def _near(a: np.ndarray, b: np.ndarray, radius: np.ndarray | int) -> np.ndarray:
@@ -78,10 +83,13 @@ def _told(suspects: cue.Suspects, uav_xy: np.ndarray, radius: np.ndarray, spec) 
     cue_uavs = radius == radius.max()
     if probe.startswith("track"):
         tracked = cue_uavs if probe == "track after cue sensor" else np.ones_like(cue_uavs)
-        _Truth.ever |= _near(_Truth.xy, uav_xy[tracked], radius[tracked])
+        in_view = _near(_Truth.xy, uav_xy[tracked], radius[tracked])
+        _Truth.last_seen[in_view] = _Truth.t
+        seen = _Truth.last_seen > -np.inf
+        tracked_now = seen & (_Truth.t - _Truth.last_seen <= _Truth.track_steps) & _Truth.alive
         empty = cue.Suspects(xy=suspects.xy[:0], mass=suspects.mass[:0],
                              excess=np.zeros_like(suspects.excess))
-        return _with_points(empty, _Truth.xy[_Truth.ever & _Truth.alive], keep[:0])  # none kept
+        return _with_points(empty, _Truth.xy[tracked_now], keep[:0])  # none kept
     if probe.endswith("cue sensor sees"):
         seen = live[_near(live, uav_xy[cue_uavs], radius[cue_uavs])]
         new = seen[~_near(seen, suspects.xy[keep], spec.suspect_radius)]
@@ -95,8 +103,9 @@ def _install() -> None:
 
     def recording_window_at(world, scenario, belief):
         _Truth.xy, _Truth.alive = world.target_xy.copy(), world.target_alive.copy()
+        _Truth.t = world.t
         if world.t == 0:
-            _Truth.ever = np.zeros(len(world.target_xy), dtype=bool)
+            _Truth.last_seen = np.full(len(world.target_xy), -np.inf)
         return window_at(world, scenario, belief)
 
     def told_plan_handoff(suspects, uav_xy, uav_heading, radius, eligible, max_turn_deg, spec):
@@ -107,9 +116,9 @@ def _install() -> None:
     episode.window_at, cue.plan_handoff = recording_window_at, told_plan_handoff
 
 
-def one_run(job: tuple[str, str, int, float, dict]) -> tuple[int, int]:
-    path, probe, seed, mass, overrides = job
-    _Truth.probe, _Truth.mass = probe, mass
+def one_run(job: tuple[str, str, int, float, float, dict]) -> tuple[int, int]:
+    path, probe, seed, mass, track_steps, overrides = job
+    _Truth.probe, _Truth.mass, _Truth.track_steps = probe, mass, track_steps
     if probe == "oracle":
         overrides = {**overrides, "solver.name": "oracle"}
     m = planopt.solve(planopt.load(path, overrides={**overrides, "seed": seed})).metrics
@@ -127,9 +136,27 @@ def _parse(argv) -> argparse.Namespace:
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--mass", type=float, default=0.3,
                         help="expected targets of a suspect told at a true cell")
+    parser.add_argument("--track-steps", type=float, default=np.inf,
+                        help="the track probes forget a target this many steps after its "
+                             "last sighting (default: never)")
+    parser.add_argument("--probes", default=None, metavar="K,K",
+                        help="indices into the probes to fly, 1-6 (default: all; the planner "
+                             "as it is, 0, is always flown as the base)")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     return parser.parse_args(argv)
+
+
+def _chosen(text: str) -> tuple[str, ...]:
+    """The base probe and the ones named by index in ``text`` ("4,5")."""
+    try:
+        picked = sorted({int(k) for k in text.split(",")})
+    except ValueError:
+        picked = [-1]
+    if not all(1 <= k < len(PROBES) for k in picked):
+        raise InputError(f"{text!r} is not a comma-separated list of 1-"
+                         f"{len(PROBES) - 1}", field="--probes")
+    return (PROBES[0], *(PROBES[k] for k in picked))
 
 
 def _ci(values: np.ndarray) -> str:
@@ -142,13 +169,15 @@ def main(argv=None) -> None:
     overrides = parse_set_pairs(args.set)
     planopt.load(args.scenario, overrides=overrides)  # bad input fails here, once
     seeds = range(args.first_seed, args.first_seed + args.seeds)
-    jobs = [(args.scenario, p, s, args.mass, overrides) for p in PROBES for s in seeds]
+    probes = PROBES if args.probes is None else _chosen(args.probes)
+    jobs = [(args.scenario, p, s, args.mass, args.track_steps, overrides)
+            for p in probes for s in seeds]
     with ProcessPoolExecutor(max_workers=args.jobs, initializer=_init_worker) as pool:
         runs = np.array(list(pool.map(one_run, jobs)), dtype=float)
-    runs = runs.reshape(len(PROBES), len(seeds), 2)
+    runs = runs.reshape(len(probes), len(seeds), 2)
     rows = [[probe, _ci(r[:, 0]), _ci(r[:, 1]),
              "" if k == 0 else _ci(r[:, 0] - runs[0, :, 0])]
-            for k, (probe, r) in enumerate(zip(PROBES, runs, strict=True))]
+            for k, (probe, r) in enumerate(zip(probes, runs, strict=True))]
     print_table(f"{args.scenario}: the hand-off told hidden state, seeds "
                 f"{args.first_seed}-{args.first_seed + args.seeds - 1} (mean ± 95 % CI)",
                 ["hand-off told", "captured", "false alarms", "captured − as it is"], rows)
