@@ -144,7 +144,16 @@ def _parse(argv) -> argparse.Namespace:
                              "as it is, 0, is always flown as the base)")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    for flag, value in (("--jobs", args.jobs), ("--seeds", args.seeds)):
+        if value < 1:
+            raise InputError(f"must be at least 1, got {value}", field=flag)
+    for flag, value in (("--first-seed", args.first_seed), ("--track-steps", args.track_steps)):
+        if not value >= 0:
+            raise InputError(f"must be at least 0, got {value}", field=flag)
+    if not 0 < args.mass <= 1:
+        raise InputError(f"must be in (0, 1] expected targets, got {args.mass}", field="--mass")
+    return args
 
 
 def _chosen(text: str) -> tuple[str, ...]:
