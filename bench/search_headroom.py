@@ -23,7 +23,9 @@ could gain from better inference, and how much at most.
 - ``oracle``: the reference solver, told every live target from the start.
 
 Only the hand-off is told: the belief, the looks' worth and the world's declarations are
-the planner's own, and captures and false alarms come from the world's map as always.
+the planner's own, and captures and false alarms come from the world's map as always. A
+scenario on the paper's objective (``objective.mode: paper``) has no hand-off, so there
+every probe but the oracle flies the planner as it is.
 """
 
 from __future__ import annotations
