@@ -30,3 +30,30 @@ def test_benchmark_runs(args):
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.strip()
+
+
+def test_headroom_probe_tells_the_hand_off_the_live_targets_it_tracks(monkeypatch):
+    """Under ``track after any sensor`` the hand-off is given true cells only: every
+    handed-off suspect is a target's cell at that step (the planner's own suspects, flown
+    as it is, are not), and some are handed off."""
+    import importlib.util
+
+    import planopt
+    from planopt.search import cue, episode
+
+    monkeypatch.syspath_prepend(str(BENCH))
+    spec = importlib.util.spec_from_file_location("search_headroom", BENCH / "search_headroom.py")
+    headroom = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(headroom)
+    monkeypatch.setattr(episode, "window_at", episode.window_at)  # restored after the test
+    monkeypatch.setattr(cue, "plan_handoff", cue.plan_handoff)
+    headroom._install()
+    monkeypatch.setattr(headroom._Truth, "probe", "track after any sensor")
+    result = planopt.solve(None, steps=40, frames=True)
+    targets = result.trace["frame_targets"]
+    handed = 0
+    for t, decision in enumerate(result.decisions):
+        cells = {tuple(c) for c in decision.info["handoff"].get("cells", [])}
+        assert cells <= {tuple(c) for c in targets[t]}, t
+        handed += len(cells)
+    assert handed > 0
