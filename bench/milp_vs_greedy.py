@@ -131,5 +131,6 @@ def main(argv: list[str] | None = None) -> None:
               f" {r['milp_decision_median_s']:.2f} s", flush=True)
     _summary(rows, args)
 
+
 if __name__ == "__main__":
     sys.exit(run(main))

@@ -39,7 +39,7 @@ import planopt
 from planopt.scenario import parse_set_pairs
 from planopt.search import episode
 from planopt.search.cue import box_sum
-from planopt.search.grid import HEADINGS, footprint_offsets, in_grid
+from planopt.search.grid import HEADINGS, footprint_offsets, in_footprints, in_grid
 from planopt.search.infomap import bayes_update, compensate
 from planopt.search.params import SearchParams
 from planopt.search.world import World
@@ -53,8 +53,7 @@ MASS_BINS = (0.05, 0.2)  # suspect mass (expected targets) bounds of the hand-of
 def _in_view(world: World, xy: np.ndarray) -> np.ndarray:
     """(k, n) bool: cell k within UAV n's footprint now."""
     prm = world.params
-    gap = np.abs(xy[:, None, :] - world.uav_xy[None]).max(axis=2)
-    return gap <= prm.radius[prm.uav_type][None, :]
+    return in_footprints(xy, world.uav_xy, prm.radius[prm.uav_type])
 
 
 def _false_alarm_causes(world: World, new_alarms, handed: set[int]) -> list[tuple]:

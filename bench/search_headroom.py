@@ -40,6 +40,7 @@ import planopt
 from planopt.errors import InputError
 from planopt.scenario import DEFAULT_SCENARIO, parse_set_pairs
 from planopt.search import cue, episode
+from planopt.search.grid import in_footprints
 from planopt.stats import mean_ci
 
 PROBES = ("as it is", "true suspects", "+ cue sensor sees", "true suspects + cue sensor sees",
@@ -60,10 +61,7 @@ class _Truth:
 
 def _near(a: np.ndarray, b: np.ndarray, radius: np.ndarray | int) -> np.ndarray:
     """(len(a),) bool: cell a[k] within Chebyshev ``radius`` of some cell of b (radius per b)."""
-    if len(a) == 0 or len(b) == 0:
-        return np.zeros(len(a), dtype=bool)
-    gap = np.abs(a[:, None, :] - b[None, :, :]).max(axis=2)
-    return (gap <= np.asarray(radius)).any(axis=1)
+    return in_footprints(a.reshape(-1, 2), b.reshape(-1, 2), radius).any(axis=1)
 
 
 def _with_points(suspects: cue.Suspects, xy: np.ndarray, keep: np.ndarray) -> cue.Suspects:

@@ -92,6 +92,13 @@ def in_grid(xy: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return (x >= 0) & (x < lx) & (y >= 0) & (y < ly)
 
 
+def in_footprints(cells: np.ndarray, centres: np.ndarray, radius) -> np.ndarray:
+    """(k, n) bool: cell k (x, y) within Chebyshev ``radius`` of centre n (x, y); ``radius``
+    a number or (n,) per centre (a UAV's footprint)."""
+    gap = np.abs(cells[:, None, :] - centres[None, :, :]).max(axis=2)
+    return gap <= np.asarray(radius)
+
+
 def footprint_cells(cell: tuple[int, int], radius: int, shape: tuple[int, int]) -> np.ndarray:
     """Flat indices of the footprint of radius r around cell (x, y), clipped to the grid."""
     pts = footprint_offsets(radius) + np.asarray(cell)

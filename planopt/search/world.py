@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planopt.search.grid import HEADINGS, footprint_offsets, in_grid
+from planopt.search.grid import HEADINGS, footprint_offsets, in_footprints, in_grid
 from planopt.search.infomap import (
     InfoMap,
     bayes_update,
@@ -120,8 +120,8 @@ class World:
         alive = np.flatnonzero(self.target_alive)
         if not len(alive):
             return
-        gap = np.abs(self.target_xy[alive, None, :] - self.uav_xy[None, :, :]).max(axis=2)
-        inside = gap <= prm.radius[prm.uav_type][None, :]          # (alive, n)
+        inside = in_footprints(self.target_xy[alive], self.uav_xy,
+                               prm.radius[prm.uav_type])          # (alive, n)
         for t in range(len(prm.type_names)):
             self.seen_by[alive, t] |= inside[:, prm.uav_type == t].any(axis=1)
 
