@@ -80,7 +80,7 @@ def main(argv=None) -> None:
     args = _parse(argv)
     overrides = parse_set_pairs(args.set)
     variants = {"": overrides} | {
-        v: {**overrides, **parse_set_pairs([p for p in v.split(";") if p.strip()])}
+        v: {**overrides, **parse_set_pairs([p for p in v.split(";") if p.strip()], "--variant")}
         for v in args.variant}
     solvers = args.solvers.split(",")
     runs = [(s, v) for s in solvers for v in variants]

@@ -8,7 +8,8 @@ decoder is the Hungarian method on -s (at most one task per robot and robot per 
 min(n, m) served). It is trained by imitation of the exact assignment on a mix of shop
 sizes, with a structured hinge loss: the Hungarian argmax of s + margin (1 for every pair
 the optimum does not use) must not beat the optimum's score (Taskar et al.'s max-margin
-Markov networks, the loss of a structured SVM). torch only; see ``main`` for training.
+Markov networks, the loss of a structured SVM). torch only; trained by
+``planopt train size-free``.
 """
 
 from __future__ import annotations
@@ -149,11 +150,15 @@ def train(config: SizeFreeConfig, out: Path, quiet: bool = False, command: str =
 def main(argv: list[str]) -> int:
     """Entry point ``planopt.trainers: size-free``."""
     parser = argparse.ArgumentParser(prog="planopt train size-free", description=__doc__)
-    parser.add_argument("--out", required=True, help="folder for policy.pt (must not exist)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--steps", type=int, default=SizeFreeConfig.steps)
-    parser.add_argument("--quiet", action="store_true")
+    parser.add_argument("--out", help="folder for policy.pt, which must not exist (default:"
+                                      " runs/size-free-seedN)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    parser.add_argument("--steps", type=int, default=SizeFreeConfig.steps,
+                        help=f"training steps, 1..1000000 (default: {SizeFreeConfig.steps})")
+    parser.add_argument("--quiet", action="store_true", help="no progress or summary")
     args = parser.parse_args(argv)
+    if args.out is None:
+        args.out = f"runs/{ALGORITHM}-seed{args.seed}"
     from planopt.errors import InputError
 
     if args.steps < 1 or args.steps > 1_000_000:

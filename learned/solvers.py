@@ -64,7 +64,7 @@ def load_checkpoint(path: str | Path, algorithm: str) -> dict[str, Any]:
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise InputError(f"checkpoint {path} is not a {FORMAT} file", field=FIELD)
     if data.get("algorithm") != algorithm:
-        raise InputError(f"checkpoint {path} holds a {data.get('algorithm')} policy, not"
+        raise InputError(f"checkpoint {path} holds a policy of {data.get('algorithm')!r}, not"
                          f" {algorithm}", field=FIELD)
     return data
 
@@ -114,6 +114,11 @@ class _LearnedSolver:
         d = self.dims
         if (n, m) != (d.n, d.m) or tasks > d.tasks:
             self._refuse(n, m, tasks)
+
+    def check(self, problem) -> None:
+        """Refuse a shop this checkpoint was not trained for (``planopt validate`` calls it
+        on the first decision, so it refuses what ``solve`` would)."""
+        self._check(problem.n_robots, problem.machine_pos.shape[0], problem.n_tasks)
 
     def _refuse(self, n: int, m: int, tasks: int) -> None:
         d = self.dims

@@ -145,7 +145,9 @@ def estimate(scenario: ScenarioLike = None) -> Estimate:
 
 
 def plot(result: Result, path: str | Path) -> None:
-    """Draw a run into a PNG (written atomically)."""
+    """Draw a run into a PNG (written atomically); the name must end in ``.png``."""
+    if Path(path).suffix.lower() != ".png":
+        raise InputError(f"{path}: the file name must end in .png", field="plot")
     model_module(result.model).plot_result(result, path)
 
 

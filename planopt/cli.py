@@ -221,8 +221,14 @@ def _add_solve(sub) -> None:
 
 
 def _add_others(sub) -> None:
-    validate = sub.add_parser("validate", help="check a scenario file, list every problem")
-    validate.add_argument("scenario", nargs="?")
+    validate = sub.add_parser(
+        "validate", help="check a scenario file, list every problem",
+        description="Check a scenario file against the schema and its solver (options, a"
+                    " learned checkpoint's shop size) without running it; exit 2 naming the"
+                    " file and every field at fault. `planopt report` checks a whole"
+                    " suite this way before its first run.")
+    validate.add_argument("scenario", nargs="?",
+                          help="scenario YAML (default: the packaged default scenario)")
     validate.set_defaults(func=cmd_validate)
 
     solvers = sub.add_parser("solvers", help="list registered solvers",
@@ -234,9 +240,11 @@ def _add_others(sub) -> None:
                               " options: {name: {type, default}})")
     solvers.set_defaults(func=cmd_solvers)
 
-    train = sub.add_parser("train", help="train a learned policy (att-sched, maddpg)",
-                           add_help=False)
-    train.add_argument("algorithm", help="att-sched or maddpg; `planopt train NAME --help`")
+    names = ", ".join(sorted(ep.name for ep in entry_points(group=TRAINER_GROUP)))
+    train = sub.add_parser("train", help=f"train a learned policy ({names})",
+                           description=f"Train a learned policy: one of {names}. Each has"
+                                       " its own options: `planopt train NAME --help`.")
+    train.add_argument("algorithm", help=f"one of {names}")
     train.add_argument("rest", nargs=argparse.REMAINDER)
     train.set_defaults(func=cmd_train)
 
@@ -245,8 +253,13 @@ def _add_others(sub) -> None:
     report.add_argument("rest", nargs=argparse.REMAINDER)
     report.set_defaults(func=cmd_report)
 
-    bench = sub.add_parser("bench", help="run benchmarks from bench/ and print figures")
-    bench.add_argument("name", nargs="?", help="one benchmark (default: all)")
+    benches = ", ".join(_benchmarks()) or "(none: they ship with the source checkout)"
+    bench = sub.add_parser("bench", help="run benchmarks from bench/ and print figures",
+                           description=f"Run one benchmark and print its figures: {benches}."
+                                       " Each has its own options: `planopt bench NAME"
+                                       " --help`. With no name every benchmark runs in turn,"
+                                       " which takes a long time.")
+    bench.add_argument("name", nargs="?", help="one benchmark (default: all, in turn)")
     bench.add_argument("rest", nargs=argparse.REMAINDER, help="passed to the benchmark")
     bench.set_defaults(func=cmd_bench)
 

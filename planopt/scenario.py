@@ -224,6 +224,10 @@ class ConfirmSpec(_Spec):
     w_false_alarm: Weight = Field(
         0.0, description="charge per expected false alarm of a look at a cell where one false"
                          " positive would declare on the world's map")
+    value_scale: tuple[Weight, Weight, Weight] = Field(
+        (1.0, 1.0, 1.0), description="multipliers of the (p, chi, s) weights of every UAV type's"
+                                     " value V and of JC's swarm weights under this objective:"
+                                     " the paper's weights assume a gray map (p near 0.5)")
 
 
 class SearchObjectiveSpec(_Spec):
@@ -563,27 +567,27 @@ def _set_dotted(raw: dict, dotted: str, value: Any) -> None:
     node[keys[-1]] = value
 
 
-def parse_set_pairs(items: list[str]) -> dict[str, Any]:
+def parse_set_pairs(items: list[str], flag: str = "--set") -> dict[str, Any]:
     """``--set KEY=VALUE`` flags as dotted overrides, each VALUE read as YAML (so ``5``,
-    ``paper``, ``[1, 2]`` are a number, a word, a list)."""
+    ``paper``, ``[1, 2]`` are a number, a word, a list); errors name ``flag``."""
     out: dict[str, Any] = {}
     for item in items:
         key, eq, text = item.partition("=")
         if not eq or not key.strip():
             raise InputError(f"{item!r} is not KEY=VALUE (e.g. objective.mode=paper)",
-                             field="--set")
+                             field=flag)
         if len(text) > MAX_YAML_BYTES:
             raise InputError(f"the value of {key.strip()!r} is longer than"
-                             f" {MAX_YAML_BYTES // 2 ** 20} MB", field="--set")
+                             f" {MAX_YAML_BYTES // 2 ** 20} MB", field=flag)
         try:
             out[key.strip()] = parse_yaml(text)  # the file's limits: aliases, duplicate keys
         except YamlTooLarge as exc:
-            raise InputError(f"{key.strip()}: {exc}", field="--set") from None
+            raise InputError(f"{key.strip()}: {exc}", field=flag) from None
         except yaml.YAMLError as exc:
             why = getattr(exc, "problem", None)
             shown = item if len(item) <= 80 else item[:60] + f"... ({len(item):,} characters)"
             raise InputError(f"{shown!r}: the value is not valid YAML"
-                             + (f" ({why})" if why else ""), field="--set") from None
+                             + (f" ({why})" if why else ""), field=flag) from None
     return out
 
 
@@ -600,6 +604,9 @@ def parse_scenario(raw: Any, source: str = "<scenario>",
     for dotted, value in (overrides or {}).items():
         _set_dotted(raw, dotted, value)
     kind = raw.get("kind")
+    if kind is None and "scenarios" in raw:
+        raise InputError("this is a suite file (it lists 'scenarios'), not a scenario: run it"
+                         " with `planopt report`", source=source, field="kind")
     if not isinstance(kind, str) or kind not in SCENARIO_KINDS:
         raise InputError(f"unknown kind {kind!r}; allowed: {', '.join(SCENARIO_KINDS)}",
                          source=source, field="kind")

@@ -210,7 +210,15 @@ def solver_info(name: str, model: str | None = None) -> SolverInfo:
                                None if f.is_required() else f.default)
                     for n, f in schema.model_fields.items())
     return SolverInfo(name=name, category=cls.category, model=key[0], target=entry.value,
-                      summary=doc[0] if doc else "", options=options)
+                      summary=_first_sentence(doc), options=options)
+
+
+def _first_sentence(doc_lines: list[str]) -> str:
+    """The docstring's first sentence, which may run over several lines."""
+    paragraph = " ".join(line.strip() for line in
+                         (doc_lines[:doc_lines.index("")] if "" in doc_lines else doc_lines))
+    head, dot, _ = paragraph.partition(". ")
+    return head + dot.strip()
 
 
 def check_options(name: str, options: dict[str, Any] | None, model: str | None = None,

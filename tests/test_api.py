@@ -29,6 +29,15 @@ def test_solve_returns_a_typed_result_that_serialises_and_summarises():
     assert "targets captured" in result.summary()
 
 
+def test_plot_refuses_a_name_that_is_not_png(tmp_path):
+    result = planopt.solve(SMALL, seed=1, steps=2)
+    with pytest.raises(InputError, match="must end in .png"):
+        planopt.plot(result, tmp_path / "run.jpg")
+    assert not (tmp_path / "run.jpg").exists()
+    planopt.plot(result, tmp_path / "run.png")
+    assert (tmp_path / "run.png").stat().st_size > 0
+
+
 def test_solve_overrides_equal_a_scenario_that_says_the_same():
     by_flags = planopt.solve(SMALL, solver="milp", seed=2, steps=3, options={"workers": 1})
     scenario = planopt.load(SMALL, overrides={"solver.name": "milp", "seed": 2, "steps": 3,

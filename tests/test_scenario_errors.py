@@ -1,6 +1,7 @@
 """Bad uav_search input: exit code 2, one line naming the file and field, no traceback."""
 
 import os
+from pathlib import Path
 
 import pytest
 import yaml
@@ -70,6 +71,13 @@ CASES = {
                              "objective.confirm.w_hold", "greater than or equal"),
     "look weights not a pair": (with_change("objective.confirm.w_look", [1, 2, 3]),
                                 "objective.confirm.w_look", ""),
+    "value scale not a triple": (with_change("objective.confirm.value_scale", [500, 0.5]),
+                                 "objective.confirm.value_scale[2]", "required"),
+    "negative value scale": (with_change("objective.confirm.value_scale", [500, -1, 1]),
+                             "objective.confirm.value_scale[1]", "greater than or equal"),
+    "infinite value scale": (with_change("objective.confirm.value_scale",
+                                         [float("inf"), 1, 1]),
+                             "objective.confirm.value_scale[0]", "finite"),
     "discount zero": (with_change("objective.confirm.reach_discount", 0),
                       "objective.confirm.reach_discount", "greater than 0"),
     "no suspects": (with_change("objective.confirm.max_suspects", 0),
@@ -283,6 +291,12 @@ def test_validate_refuses_what_the_first_decision_would(raw, words, tmp_path, ca
     path.write_text(yaml.safe_dump(raw))
     assert main(["validate", str(path)]) == 2
     assert words in capsys.readouterr().err
+
+
+def test_validate_of_a_suite_file_points_to_report(capsys):
+    suite = Path(__file__).resolve().parents[1] / "scenarios" / "suites" / "quick.yaml"
+    assert main(["validate", str(suite)]) == 2
+    assert "suite file" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("text", [

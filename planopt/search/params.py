@@ -83,6 +83,11 @@ class SearchParams(TeamOnGrid):
         decisive = tuple(int(k) for k in np.flatnonzero(ratio >= ratio.max() * (1 - 1e-9)))
         confirmers = (decisive if confirm.confirmers is None
                       else tuple(names.index(n) for n in confirm.confirmers))
+        # the paper's V and JC weights were set for a gray map, where p is near 0.5; under
+        # the confirm objective they may be rescaled (at a calibrated prior p is 1 / (2 p0)
+        # times smaller, so the paper's p weight all but vanishes)
+        scale = (np.array(confirm.value_scale, dtype=float) if scenario.objective.mode == "confirm"
+                 else np.ones(3))
         start_xy = np.array([u.start for u in uavs], dtype=int).reshape(-1, 2)
         headings = np.array([u.heading for u in uavs], dtype=int)
         return cls(
@@ -90,7 +95,7 @@ class SearchParams(TeamOnGrid):
             radius=np.array([t.footprint_radius for t in types]),
             p_detect=np.array([t.p_detect for t in types]),
             p_false=np.array([t.p_false for t in types]),
-            value_weights=np.array([t.weights for t in types], dtype=float),
+            value_weights=np.array([t.weights for t in types], dtype=float) * scale,
             uav_type=np.array([names.index(u.type) for u in uavs]),
             start_xy=start_xy, start_heading=headings,
             target_count=world.targets.count, speed_ratio=world.targets.speed_ratio,
@@ -99,7 +104,7 @@ class SearchParams(TeamOnGrid):
             diffusion=world.map.pheromone.diffusion,
             w_value=scenario.objective.w_value, w_potential=scenario.objective.w_potential,
             w_coordination=scenario.objective.w_coordination,
-            swarm_weights=np.array(scenario.objective.swarm_weights, dtype=float),
+            swarm_weights=np.array(scenario.objective.swarm_weights, dtype=float) * scale,
             mode=scenario.objective.mode, confirm_spec=confirm, confirmer_types=confirmers,
             decisive_types=decisive,
             belief=scenario.solver.belief)

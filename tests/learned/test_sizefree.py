@@ -58,7 +58,7 @@ def test_the_committed_checkpoint_is_mostly_optimal_on_small_and_large_shops():
 
 
 def test_a_checkpoint_of_another_algorithm_is_refused():
-    with pytest.raises(InputError, match="holds a att-sched policy"):
+    with pytest.raises(InputError, match="holds a policy of .att-sched."):
         SizeFreeSolver(str(CHECKPOINT_DIR / "att-sched.pt"))
 
 

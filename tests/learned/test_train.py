@@ -113,7 +113,7 @@ def test_missing_or_mismatched_checkpoint_is_an_input_error(tmp_path):
     with pytest.raises(InputError, match="not found"):
         AttSchedSolver(checkpoint=str(tmp_path / "nope.pt"))
     train(tiny("maddpg", episodes=4), WORLD, tmp_path, quiet=True)
-    with pytest.raises(InputError, match="maddpg policy, not att-sched"):
+    with pytest.raises(InputError, match="policy of .maddpg., not att-sched"):
         AttSchedSolver(checkpoint=str(tmp_path / "policy.pt"))
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(InputError, match="cannot be read"):
@@ -133,6 +133,17 @@ def test_solve_with_a_missing_checkpoint_exits_2(tmp_path):
                          capture_output=True, text=True, cwd=tmp_path)
     assert run.returncode == 2, run.stderr
     assert "checkpoint" in run.stderr and "Traceback" not in run.stderr
+
+
+def test_validate_refuses_a_shop_the_checkpoint_was_not_trained_for(tmp_path, capsys):
+    from planopt.cli import main
+
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("kind: robot_assignment\nepisodes: 1\nworld: {steps: 2, robots: 4}\n"
+                        "solver: {name: att-sched}\n")
+    assert main(["validate", str(scenario)]) == 2
+    err = capsys.readouterr().err
+    assert "trained for 3 robots" in err and "this scenario has 4" in err, err
 
 
 def test_solver_classes_load_without_torch():

@@ -187,6 +187,31 @@ def test_calibrated_prior(small_search):
         pytest.approx(0.1)
 
 
+def test_value_scale_rescales_v_and_jc_under_confirm_only(small_search):
+    from planopt.search.episode import window_at
+    from planopt.search.world import World
+
+    def window(**kw):
+        scenario = small_search(**kw)
+        return window_at(World(SearchParams.from_scenario(scenario), seed=0), scenario)
+
+    scale = [500.0, 0.5, 2.0]
+    plain = window(objective__mode="confirm")
+    scaled = window(objective__mode="confirm", objective__confirm__value_scale=scale)
+    assert np.allclose(scaled.type_weights, plain.type_weights * scale)
+    assert np.allclose(scaled.swarm_weights, plain.swarm_weights * scale)
+    # V is linear in its weights: a common factor scales every path's value gain
+    uniform = window(objective__mode="confirm", objective__confirm__value_scale=[3, 3, 3])
+    assert all(np.allclose(u, 3 * g) for u, g in zip(uniform.value_gain, plain.value_gain,
+                                                     strict=True))
+    # the paper's J is the paper's whatever the confirm objective says
+    paper = window(objective__mode="paper")
+    paper_scaled = window(objective__mode="paper", objective__confirm__value_scale=scale)
+    assert np.array_equal(paper.type_weights, paper_scaled.type_weights)
+    assert all(np.array_equal(a, b) for a, b in zip(paper.value_gain, paper_scaled.value_gain,
+                                                    strict=True))
+
+
 def test_calibrated_belief_on_a_calibrated_world_changes_nothing(small_search):
     kw = {"objective__mode": "confirm", "steps": 30}
     own = run_scenario(small_search(solver__belief="calibrated", **kw))

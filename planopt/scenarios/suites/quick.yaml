@@ -1,4 +1,4 @@
-# A quick look (about a minute on 2 cores): both models, a few solvers, 3 seeds.
+# A quick look: both models, a few solvers, 3 seeds.
 #   planopt report scenarios/suites/quick.yaml --out reports/quick
 name: quick
 title: "planopt quick comparison"
