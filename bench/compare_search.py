@@ -3,10 +3,16 @@ variants of it paired against it on the same seeds.
 
 Run: planopt bench compare_search [--seeds 10] [--first-seed 0] [--scenario FILE]
                                   [--set key=value ...] [--variant "k=v;k=v" ...]
+                                  [--noise-streams 1,2]
 Prints the mean and 95% CI half-width over the seeds for each solver, and
 for each ``--variant`` (more overrides on top of ``--set``) the paired difference from its
 solver's base run, seed by seed, with its 95 % CI: the comparison to tune by, since a seed
 fixes the targets' motion and the sensors' draws for both runs.
+
+``--noise-streams`` flies every seed once per sensor-noise stream: 0 is the seed's own draws,
+k >= 1 a fresh stream for the same targets and motion. A setting tuned on some seeds is
+also tuned to their noise; judging it on fresh streams of the same seeds removes that part
+of its luck without touching held-out seeds.
 """
 
 from __future__ import annotations
@@ -30,8 +36,25 @@ SOLVERS = ["greedy", "greedy-no-potential", "greedy-no-coordination", "greedy-no
            "greedy1", "sweep", "random"]
 
 
-def one_run(args: tuple[str, str, int, dict]) -> tuple[int, int, float]:
-    path, solver, seed, overrides = args
+def use_noise_stream(stream: int) -> None:
+    """Make every World of this process draw its sensor noise from ``stream`` (0: the seed's
+    own; k >= 1: a fresh stream per seed). The targets' start and motion are the seed's."""
+    from planopt.search import world
+
+    init = world.World.__dict__.get("_seed_init", world.World.__init__)
+    world.World._seed_init = init
+
+    def with_stream(self, params, seed):
+        init(self, params, seed)
+        if stream:
+            self.sensor_rng = np.random.default_rng([int(seed), 1_000_003, int(stream)])
+
+    world.World.__init__ = with_stream
+
+
+def one_run(args: tuple[str, str, int, dict, int]) -> tuple[int, int, float]:
+    path, solver, seed, overrides, stream = args
+    use_noise_stream(stream)
     m = planopt.solve(planopt.load(path, overrides={**overrides, "solver.name": solver,
                                                     "seed": seed})).metrics
     return m.targets_captured, m.false_alarms, m.coverage
@@ -67,7 +90,17 @@ def _parse(argv) -> argparse.Namespace:
     parser.add_argument("--variant", action="append", default=[], metavar="K=V;K=V",
                         help="overrides on top of --set, paired against the base run"
                              " (repeatable), e.g. 'objective.confirm.w_hold=500'")
+    parser.add_argument("--noise-streams", default="0", metavar="K,K",
+                        help="sensor-noise streams each seed is flown with: 0 the seed's own,"
+                             " k >= 1 fresh ones (default: 0)")
     args = parser.parse_args(argv or [])
+    try:
+        args.noise_streams = [int(k) for k in args.noise_streams.split(",")]
+    except ValueError:
+        args.noise_streams = [-1]
+    if min(args.noise_streams) < 0 or len(set(args.noise_streams)) < len(args.noise_streams):
+        raise InputError("must be distinct whole numbers >= 0, comma separated, e.g. 1,2",
+                         field="--noise-streams")
     for flag, value in (("--jobs", args.jobs), ("--seeds", args.seeds)):
         if value < 1:
             raise InputError(f"must be at least 1, got {value}", field=flag)
@@ -87,14 +120,18 @@ def main(argv=None) -> None:
     for solver, v in runs:  # every run checked here, before a worker starts
         planopt.load(args.scenario, overrides={**variants[v], "solver.name": solver})
     seeds = range(args.first_seed, args.first_seed + args.seeds)
-    jobs = [(args.scenario, s, seed, variants[v]) for s, v in runs for seed in seeds]
+    streams = args.noise_streams
+    jobs = [(args.scenario, s, seed, variants[v], k) for s, v in runs for seed in seeds
+            for k in streams]
     with ProcessPoolExecutor(args.jobs) as pool:
-        results = np.array(list(pool.map(one_run, jobs)), float).reshape(len(runs), len(seeds), 3)
+        results = np.array(list(pool.map(one_run, jobs)), float).reshape(
+            len(runs), len(seeds) * len(streams), 3)
     number = {v: k for k, v in enumerate(variants)}  # 0 is the base run
     rows = [_row(f"{solver}, variant {number[v]}" if v else solver, results[k],
                  results[runs.index((solver, ""))] if v else None)
             for k, (solver, v) in enumerate(runs)]
     title = (f"{Path(args.scenario).name}, seeds {seeds.start}-{seeds.stop - 1}"
+             + (f", sensor-noise streams {streams}" if streams != [0] else "")
              + (f", overrides {overrides}" if overrides else ""))
     print_table(title, ["solver", "captured (mean ± 95% CI)", "false alarms", "coverage",
                         "captured − base (paired)", "false alarms − base"], rows)

@@ -12,7 +12,8 @@ BENCH = Path(__file__).resolve().parents[1] / "bench"
 
 @pytest.mark.parametrize("args", [
     ["compare_search.py", "--seeds", "2", "--solvers", "greedy,random", "--jobs", "1",
-     "--set", "steps=3", "--first-seed", "5", "--variant", "objective.confirm.w_hold=10"],
+     "--set", "steps=3", "--first-seed", "5", "--variant", "objective.confirm.w_hold=10",
+     "--noise-streams", "0,1"],
     ["milp_vs_greedy.py", "--seeds", "1", "--steps", "2"],
     ["search_diagnosis.py", "--seeds", "1", "--jobs", "1", "--set", "steps=5"],
     ["search_headroom.py", "--seeds", "1", "--jobs", "1", "--set", "steps=20"],
@@ -57,3 +58,39 @@ def test_headroom_probe_tells_the_hand_off_the_live_targets_it_tracks(monkeypatc
         assert cells <= {tuple(c) for c in targets[t]}, t
         handed += len(cells)
     assert handed > 0
+
+
+def test_a_fresh_noise_stream_redraws_the_sensors_not_the_targets(monkeypatch):
+    import importlib.util
+
+    import numpy as np
+
+    from planopt.scenario import load_scenario
+    from planopt.search import world
+    from planopt.search.params import SearchParams
+
+    monkeypatch.syspath_prepend(str(BENCH))
+    monkeypatch.setattr(world.World, "__init__", world.World.__init__)  # restored after
+    spec = importlib.util.spec_from_file_location("compare_search", BENCH / "compare_search.py")
+    compare = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(compare)
+    params = SearchParams.from_scenario(load_scenario(None))
+
+    def flown(stream):
+        compare.use_noise_stream(stream)
+        w = world.World(params, seed=3)
+        for _ in range(5):
+            w.step(w.uav_xy + np.array([0, 1]))
+        return w.target_xy.copy(), w.sensor_rng.random(4)
+
+    own, fresh, fresh_again, own_again = flown(0), flown(1), flown(1), flown(0)
+    assert np.array_equal(own[0], fresh[0])            # the same targets, moving alike
+    assert not np.array_equal(own[1], fresh[1])        # other sensor draws
+    assert np.array_equal(fresh[1], fresh_again[1])    # a stream is reproducible
+    assert np.array_equal(own[1], own_again[1])        # and 0 is the seed's own
+
+
+def test_bad_noise_streams_exit_2():
+    done = subprocess.run([sys.executable, str(BENCH / "compare_search.py"), "--seeds", "1",
+                           "--noise-streams", "1,x"], capture_output=True, text=True)
+    assert done.returncode == 2 and "--noise-streams" in done.stderr, done.stderr

@@ -36,4 +36,8 @@ objective:
     share: 1.0                   # a second UAV on a suspect counts in full ...
     share_mass: 0.05             # ... from this mass on
     w_false_alarm: 1000.0        # matters only where one false positive would declare
+    # the paper's (p, chi, s) weights of V and JC assume a gray map (p near 0.5); the planner's
+    # calibrated belief has p 156x smaller, so p is weighted x500 and chi halved. Chosen
+    # on seeds 0-99 flown with fresh sensor noise (README: cue and confirm)
+    value_scale: [500.0, 0.5, 1.0]
 solver: {name: greedy, horizon: 4, time_limit: 2.0, belief: calibrated, options: {}}

@@ -37,4 +37,8 @@ objective:
     # the world's map). On seeds 0-89: 1000 -> 5.50 captured / 3.34 false alarms, 3000 ->
     # 5.50 / 3.24, 5000 -> 5.40 / 3.08, 10000 -> 5.44 / 2.89, 20000 -> 5.16 / 2.63
     w_false_alarm: 10000.0
+    # the paper's (p, chi, s) weights of V and JC assume a gray map (p near 0.5); the planner's
+    # calibrated belief has p 156x smaller, so p is weighted x500 and chi halved. Chosen
+    # on seeds 0-99 flown with fresh sensor noise (README: cue and confirm)
+    value_scale: [500.0, 0.5, 1.0]
 solver: {name: greedy, horizon: 4, time_limit: 2.0, belief: calibrated, options: {}}
