@@ -613,8 +613,19 @@ def parse_scenario(raw: Any, source: str = "<scenario>",
     try:
         scenario = SCENARIO_KINDS[kind].model_validate(raw)
     except ValidationError as exc:
-        raise InputError("", source=source, problems=pydantic_problems(exc)) from None
+        raise InputError("", source=source, problems=_blame_overrides(
+            pydantic_problems(exc), list(overrides or {}))) from None
     return scenario
+
+
+def _blame_overrides(problems: list[tuple[str, str]], keys: list[str]) -> list[tuple[str, str]]:
+    """Say so where a problem's field was given by an override (``--set``), not the file."""
+    def overridden(field: str) -> bool:
+        return any(field == k or field.startswith((k + ".", k + "[")) or k.startswith(field + ".")
+                   for k in keys)
+
+    return [(f, m + " (given as an override, not in the file)" if f and overridden(f) else m)
+            for f, m in problems]
 
 
 def load_scenario(path: str | Path | None = None,

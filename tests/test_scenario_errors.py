@@ -345,3 +345,12 @@ def test_a_long_bad_set_value_is_not_echoed_whole(capsys):
     assert main(["solve", "--quiet", "--set", f"world.map.prior={value}"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and len(err) < 300 and "40,016 characters" in err
+
+
+def test_a_bad_override_is_blamed_on_the_override_not_the_file(capsys):
+    small = str(Path(__file__).resolve().parents[1] / "scenarios" / "uav_search_small.yaml")
+    assert main(["validate", small]) == 0
+    capsys.readouterr()
+    assert main(["solve", small, "--quiet", "--set", "objective.confirm.value_scale=[1,-1,1]"]) == 2
+    err = capsys.readouterr().err
+    assert "objective.confirm.value_scale[1]" in err and "given as an override" in err, err

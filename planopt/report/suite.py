@@ -231,13 +231,15 @@ def _entry_runs(entry: ScenarioEntry, spec: SuiteSpec, base: Path, field: str
     if listed is None:
         raise InputError(f"no solvers for this {kind} scenario: give `solvers` here or"
                          f" `solvers: {{{kind}: [...]}}` at the top", field=field)
-    solvers = _solver_entries(listed, entry.exclude, kind, f"{field}.solvers")
+    # a problem with a solver is named where that solver is listed: here or at the top
+    list_field = f"{field}.solvers" if entry.solvers is not None else f"solvers.{kind}"
+    solvers = _solver_entries(listed, entry.exclude, kind, list_field)
     if not solvers:
         raise InputError("no solvers left to run", field=f"{field}.solvers")
     seeds = _seed_list(entry.seeds if entry.seeds is not None else spec.seeds)
     label, solver_labels, runs = entry.label, [], []
     for j, solver in enumerate(solvers):
-        sfield = f"{field}.solvers[{j}]" if listed != "all" else f"{field}.solvers"
+        sfield = f"{list_field}[{j}]" if listed != "all" else list_field
         overrides = {**entry.overrides, **solver.overrides,
                      **_run_overrides(solver, raw.get("solver") or {}, kind, sfield)}
         try:
