@@ -39,6 +39,7 @@ objective:
     w_false_alarm: 10000.0
     # the paper's (p, chi, s) weights of V and JC assume a gray map (p near 0.5); the planner's
     # calibrated belief has p 156x smaller, so p is weighted x500 and chi halved. Chosen
-    # on seeds 0-99 flown with fresh sensor noise (README: cue and confirm)
+    # on the calibrated map (seeds 0-99, fresh sensor noise), then checked here: +0.56 and
+    # +0.68 captured on two fresh streams (README: cue and confirm)
     value_scale: [500.0, 0.5, 1.0]
 solver: {name: greedy, horizon: 4, time_limit: 2.0, belief: calibrated, options: {}}
