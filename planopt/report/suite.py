@@ -9,6 +9,7 @@ the suite file and the field (exit 2).
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import inspect
 import time
@@ -238,28 +239,54 @@ def _entry_runs(entry: ScenarioEntry, spec: SuiteSpec, base: Path, field: str
         raise InputError("no solvers left to run", field=f"{field}.solvers")
     seeds = _seed_list(entry.seeds if entry.seeds is not None else spec.seeds)
     label, solver_labels, runs = entry.label, [], []
+    problems = _Problems()
     for j, solver in enumerate(solvers):
         sfield = f"{list_field}[{j}]" if listed != "all" else list_field
-        overrides = {**entry.overrides, **solver.overrides,
-                     **_run_overrides(solver, raw.get("solver") or {}, kind, sfield)}
-        try:
-            scenario = load(raw, source=origin, overrides=overrides)
-        except InputError as exc:
-            where = f" (scenario {origin}, with this entry's overrides)"
-            raise InputError("", problems=[
-                (f"{field}.{f}" if f else field, m + where) for f, m in exc.problems
-            ]) from None
-        label = label or scenario.name
-        solver_label = solver.label or solver.name
-        if solver_label in solver_labels:
-            raise InputError(f"solver label {solver_label!r} appears twice; give a `label`",
-                             field=sfield)
-        solver_labels.append(solver_label)
-        runs += [RunSpec(scenario_label=label, solver_label=solver_label, seed=seed,
-                         kind=kind, solver_name=solver.name,
-                         scenario=scenario_dict(scenario.model_copy(update={"seed": seed})))
-                 for seed in seeds]
+        with problems.collect():
+            overrides = {**entry.overrides, **solver.overrides,
+                         **_run_overrides(solver, raw.get("solver") or {}, kind, sfield)}
+            scenario = _load_entry(raw, origin, overrides, field)
+            label = label or scenario.name
+            solver_label = solver.label or solver.name
+            if solver_label in solver_labels:
+                raise InputError(f"solver label {solver_label!r} appears twice; give a"
+                                 " `label`", field=sfield)
+            solver_labels.append(solver_label)
+            runs += [RunSpec(scenario_label=label, solver_label=solver_label, seed=seed,
+                             kind=kind, solver_name=solver.name,
+                             scenario=scenario_dict(scenario.model_copy(update={"seed": seed})))
+                     for seed in seeds]
+    problems.raise_any()
     return label, solver_labels, runs, seeds
+
+
+class _Problems:
+    """Every problem of a suite gathered before one InputError lists them all (in order,
+    each once), so a user fixes a suite in one pass."""
+
+    def __init__(self):
+        self.found: list[tuple[str | None, str]] = []
+
+    @contextlib.contextmanager
+    def collect(self):
+        try:
+            yield
+        except InputError as exc:
+            self.found += [p for p in exc.problems if p not in self.found]
+
+    def raise_any(self) -> None:
+        if self.found:
+            raise InputError("", problems=self.found)
+
+
+def _load_entry(raw: dict, origin: str, overrides: dict, field: str):
+    """``planopt.load`` of an entry's scenario, its problems named under the entry."""
+    try:
+        return load(raw, source=origin, overrides=overrides)
+    except InputError as exc:
+        where = f" (scenario {origin}, with this entry's overrides)"
+        raise InputError("", problems=[
+            (f"{field}.{f}" if f else field, m + where) for f, m in exc.problems]) from None
 
 
 def _expand(spec: SuiteSpec, base: Path, source: str) -> Suite:
@@ -267,9 +294,13 @@ def _expand(spec: SuiteSpec, base: Path, source: str) -> Suite:
     labels: list[str] = []
     baselines: list[tuple[str, str]] = []
     seeds_used: set[int] = set()
+    problems = _Problems()
     for i, entry in enumerate(spec.scenarios):
         field = f"scenarios[{i}]"
-        label, solver_labels, entry_runs, seeds = _entry_runs(entry, spec, base, field)
+        with problems.collect():
+            label, solver_labels, entry_runs, seeds = _entry_runs(entry, spec, base, field)
+        if problems.found:  # later entries are still checked, their runs no longer kept
+            continue
         runs += entry_runs
         if len(runs) > MAX_RUNS:
             raise InputError(f"the suite has more than {MAX_RUNS:,} runs (scenarios x solvers x"
@@ -286,6 +317,7 @@ def _expand(spec: SuiteSpec, base: Path, source: str) -> Suite:
                 raise InputError(f"no solver labelled {reference!r} in this scenario; labels:"
                                  f" {', '.join(solver_labels)}", field=where)
             baselines.append((label, reference))
+    problems.raise_any()
     training = tuple(_training(t, base, f"training[{k}]") for k, t in enumerate(spec.training))
     return Suite(name=spec.name, title=spec.title or f"planopt report: {spec.name}",
                  description=spec.description or "", path=source,

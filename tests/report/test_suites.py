@@ -251,3 +251,15 @@ def test_suite_seeds_are_strict_integers(tmp_path):
     for seeds in (True, [1, True], 1.0, 100_000):
         with pytest.raises(InputError, match="seeds"):
             parse_suite({**raw, "seeds": seeds}, tmp_path / "suite.yaml")
+
+
+def test_a_suite_lists_every_problem_at_once(tmp_path, capsys):
+    path = write_suite(tmp_path, {
+        "name": "bad", "seeds": [1], "solvers": {"uav_search": ["greedy", "gready"]},
+        "scenarios": [{"scenario": "uav_search_small", "overrides": {"world.gridd": [4, 4]}},
+                      {"scenario": "nope.yaml"}]})
+    assert main(["report", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    fields = [line.split(": ")[2] for line in err.strip().splitlines()]
+    assert fields == ["scenarios[0].world.gridd", "solvers.uav_search[1]",
+                      "scenarios[1].scenario"], err
