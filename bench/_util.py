@@ -37,3 +37,44 @@ def print_table(title: str, header: list[str], rows: list[list[str]]) -> None:
     for row in rows:
         table.add_row(*row)
     Console().print(table)
+
+
+def mean_pm(values, signed: bool = False) -> str:
+    """"mean ± 95 % CI half-width" of ``values`` (the half-width left out for one value)."""
+    import numpy as np
+
+    from planopt.stats import mean_ci
+
+    values = np.asarray(values, dtype=float)
+    half = mean_ci(values)[1]
+    text = f"{values.mean():+.2f}" if signed else f"{values.mean():.2f}"
+    return text if half is None else f"{text} ± {half:.2f}"
+
+
+def require_at_least(minimum: float, **flags: float) -> None:
+    """InputError naming the flag (``first_seed`` is ``--first-seed``) of any value below
+    ``minimum`` (nan included)."""
+    from planopt.errors import InputError
+
+    for name, value in flags.items():
+        if not value >= minimum:
+            raise InputError(f"must be at least {minimum:g}, got {value}",
+                             field="--" + name.replace("_", "-"))
+
+
+def int_list(text: str, flag: str, low: int, high: int | None = None,
+             distinct: bool = False) -> list[int]:
+    """Whole numbers in low..high from "1,2", in the order given (repeats dropped, or an
+    InputError naming ``flag`` if ``distinct``)."""
+    from planopt.errors import InputError
+
+    span = f"{low}..{high}" if high is not None else f">= {low}"
+    try:
+        numbers = [int(k) for k in text.split(",")]
+    except ValueError:
+        numbers = None
+    if (numbers is None or min(numbers) < low or (high is not None and max(numbers) > high)
+            or (distinct and len(set(numbers)) < len(numbers))):
+        raise InputError(f"{text!r}: give {'distinct ' if distinct else ''}whole numbers"
+                         f" {span}, comma separated, e.g. {low},{low + 1}", field=flag)
+    return list(dict.fromkeys(numbers))

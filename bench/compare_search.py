@@ -25,12 +25,10 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _util import print_table, run  # noqa: E402
+from _util import int_list, mean_pm, print_table, require_at_least, run  # noqa: E402
 
 import planopt  # noqa: E402
-from planopt.errors import InputError  # noqa: E402
 from planopt.scenario import DEFAULT_SCENARIO, parse_set_pairs  # noqa: E402
-from planopt.stats import mean_ci  # noqa: E402
 
 SOLVERS = ["greedy", "greedy-no-potential", "greedy-no-coordination", "greedy-no-pheromone",
            "greedy1", "sweep", "random"]
@@ -60,21 +58,15 @@ def one_run(args: tuple[str, str, int, dict, int]) -> tuple[int, int, float]:
     return m.targets_captured, m.false_alarms, m.coverage
 
 
-def ci95(values: np.ndarray) -> float:
-    half = mean_ci(values)[1]
-    return float("nan") if half is None else half
-
-
 def _row(label: str, runs: np.ndarray, base: np.ndarray | None) -> list[str]:
     """A table row from runs (seeds, 3) of (captured, false alarms, coverage)."""
     cap, fa, cov = runs.T
-    row = [label, f"{cap.mean():.2f} ± {ci95(cap):.2f}", f"{fa.mean():.2f} ± {ci95(fa):.2f}",
+    row = [label, mean_pm(cap), mean_pm(fa),
            f"{100 * cov.mean():.1f} %"]
     if base is None:
         return row + ["", ""]
     d_cap, d_fa = runs[:, 0] - base[:, 0], runs[:, 1] - base[:, 1]
-    return row + [f"{d_cap.mean():+.2f} ± {ci95(d_cap):.2f}",
-                  f"{d_fa.mean():+.2f} ± {ci95(d_fa):.2f}"]
+    return row + [mean_pm(d_cap, signed=True), mean_pm(d_fa, signed=True)]
 
 
 def _parse(argv) -> argparse.Namespace:
@@ -94,18 +86,9 @@ def _parse(argv) -> argparse.Namespace:
                         help="sensor-noise streams each seed is flown with: 0 the seed's own,"
                              " k >= 1 fresh ones (default: 0)")
     args = parser.parse_args(argv or [])
-    try:
-        args.noise_streams = [int(k) for k in args.noise_streams.split(",")]
-    except ValueError:
-        args.noise_streams = [-1]
-    if min(args.noise_streams) < 0 or len(set(args.noise_streams)) < len(args.noise_streams):
-        raise InputError("must be distinct whole numbers >= 0, comma separated, e.g. 1,2",
-                         field="--noise-streams")
-    for flag, value in (("--jobs", args.jobs), ("--seeds", args.seeds)):
-        if value < 1:
-            raise InputError(f"must be at least 1, got {value}", field=flag)
-    if args.first_seed < 0:
-        raise InputError(f"must be at least 0, got {args.first_seed}", field="--first-seed")
+    args.noise_streams = int_list(args.noise_streams, "--noise-streams", 0, distinct=True)
+    require_at_least(1, jobs=args.jobs, seeds=args.seeds)
+    require_at_least(0, first_seed=args.first_seed)
     return args
 
 

@@ -34,14 +34,13 @@ import argparse
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
-from _util import print_table, run  # bench/ is the script's folder: on sys.path
+from _util import int_list, mean_pm, print_table, require_at_least, run  # bench/ is on sys.path
 
 import planopt
 from planopt.errors import InputError
 from planopt.scenario import DEFAULT_SCENARIO, parse_set_pairs
 from planopt.search import cue, episode
 from planopt.search.grid import in_footprints
-from planopt.stats import mean_ci
 
 PROBES = ("as it is", "true suspects", "+ cue sensor sees", "true suspects + cue sensor sees",
           "track after cue sensor", "track after any sensor", "oracle")
@@ -145,12 +144,8 @@ def _parse(argv) -> argparse.Namespace:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = parser.parse_args(argv)
-    for flag, value in (("--jobs", args.jobs), ("--seeds", args.seeds)):
-        if value < 1:
-            raise InputError(f"must be at least 1, got {value}", field=flag)
-    for flag, value in (("--first-seed", args.first_seed), ("--track-steps", args.track_steps)):
-        if not value >= 0:
-            raise InputError(f"must be at least 0, got {value}", field=flag)
+    require_at_least(1, jobs=args.jobs, seeds=args.seeds)
+    require_at_least(0, first_seed=args.first_seed, track_steps=args.track_steps)
     if not 0 < args.mass <= 1:
         raise InputError(f"must be in (0, 1] expected targets, got {args.mass}", field="--mass")
     return args
@@ -158,19 +153,8 @@ def _parse(argv) -> argparse.Namespace:
 
 def _chosen(text: str) -> tuple[str, ...]:
     """The base probe and the ones named by index in ``text`` ("4,5")."""
-    try:
-        picked = sorted({int(k) for k in text.split(",")})
-    except ValueError:
-        picked = [-1]
-    if not all(1 <= k < len(PROBES) for k in picked):
-        raise InputError(f"{text!r} is not a comma-separated list of 1-"
-                         f"{len(PROBES) - 1}", field="--probes")
+    picked = sorted(int_list(text, "--probes", 1, len(PROBES) - 1))
     return (PROBES[0], *(PROBES[k] for k in picked))
-
-
-def _ci(values: np.ndarray) -> str:
-    half = mean_ci(values)[1]
-    return f"{values.mean():.2f}" + ("" if half is None else f" ± {half:.2f}")
 
 
 def main(argv=None) -> None:
@@ -184,8 +168,8 @@ def main(argv=None) -> None:
     with ProcessPoolExecutor(max_workers=args.jobs, initializer=_init_worker) as pool:
         runs = np.array(list(pool.map(one_run, jobs)), dtype=float)
     runs = runs.reshape(len(probes), len(seeds), 2)
-    rows = [[probe, _ci(r[:, 0]), _ci(r[:, 1]),
-             "" if k == 0 else _ci(r[:, 0] - runs[0, :, 0])]
+    rows = [[probe, mean_pm(r[:, 0]), mean_pm(r[:, 1]),
+             "" if k == 0 else mean_pm(r[:, 0] - runs[0, :, 0])]
             for k, (probe, r) in enumerate(zip(probes, runs, strict=True))]
     print_table(f"{args.scenario}: the hand-off told hidden state, seeds "
                 f"{args.first_seed}-{args.first_seed + args.seeds - 1} (mean ± 95 % CI)",

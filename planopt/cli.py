@@ -139,8 +139,13 @@ def cmd_solvers(args: argparse.Namespace) -> int:
     return 0
 
 
+def _trainers() -> dict:
+    """The registered trainers by name (``planopt.trainers`` entry points)."""
+    return {ep.name: ep for ep in entry_points(group=TRAINER_GROUP)}
+
+
 def cmd_train(args: argparse.Namespace) -> int:
-    trainers = {ep.name: ep for ep in entry_points(group=TRAINER_GROUP)}
+    trainers = _trainers()
     if args.algorithm not in trainers:
         raise InputError(f"unknown algorithm {args.algorithm!r}; available:"
                          f" {', '.join(sorted(trainers)) or '(none registered)'}",
@@ -240,7 +245,7 @@ def _add_others(sub) -> None:
                               " options: {name: {type, default}})")
     solvers.set_defaults(func=cmd_solvers)
 
-    names = ", ".join(sorted(ep.name for ep in entry_points(group=TRAINER_GROUP)))
+    names = ", ".join(sorted(_trainers()))
     train = sub.add_parser("train", help=f"train a learned policy ({names})",
                            description=f"Train a learned policy: one of {names}. Each has"
                                        " its own options: `planopt train NAME --help`.")
