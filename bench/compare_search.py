@@ -3,11 +3,12 @@ variants of it paired against it on the same seeds.
 
 Run: planopt bench compare_search [--seeds 10] [--first-seed 0] [--scenario FILE]
                                   [--set key=value ...] [--variant "k=v;k=v" ...]
-                                  [--noise-streams 1,2]
+                                  [--noise-streams 1,2] [--paired-with SOLVER]
 Prints the mean and 95% CI half-width over the seeds for each solver, and
 for each ``--variant`` (more overrides on top of ``--set``) the paired difference from its
 solver's base run, seed by seed, with its 95 % CI: the comparison to tune by, since a seed
-fixes the targets' motion and the sensors' draws for both runs.
+fixes the targets' motion and the sensors' draws for both runs. ``--paired-with SOLVER``
+pairs every other solver's base run against that solver's the same way.
 
 ``--noise-streams`` flies every seed once per sensor-noise stream: 0 is the seed's own draws,
 k >= 1 a fresh stream for the same targets and motion. A setting tuned on some seeds is
@@ -28,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import int_list, mean_pm, print_table, require_at_least, run  # noqa: E402
 
 import planopt  # noqa: E402
+from planopt.errors import InputError  # noqa: E402
 from planopt.scenario import DEFAULT_SCENARIO, parse_set_pairs  # noqa: E402
 
 SOLVERS = ["greedy", "greedy-no-potential", "greedy-no-coordination", "greedy-no-pheromone",
@@ -69,6 +71,17 @@ def _row(label: str, runs: np.ndarray, base: np.ndarray | None) -> list[str]:
     return row + [mean_pm(d_cap, signed=True), mean_pm(d_fa, signed=True)]
 
 
+def _base_of(results: np.ndarray, runs: list, solver: str, variant: str,
+             paired_with: str | None) -> np.ndarray | None:
+    """The runs a row is paired against: a variant's own solver's base run; a base run, the
+    ``paired_with`` solver's base run (none for that solver itself)."""
+    if variant:
+        return results[runs.index((solver, ""))]
+    if paired_with is None or solver == paired_with:
+        return None
+    return results[runs.index((paired_with, ""))]
+
+
 def _parse(argv) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="planopt bench compare_search")
     parser.add_argument("--seeds", type=int, default=10)
@@ -85,7 +98,13 @@ def _parse(argv) -> argparse.Namespace:
     parser.add_argument("--noise-streams", default="0", metavar="K,K",
                         help="sensor-noise streams each seed is flown with: 0 the seed's own,"
                              " k >= 1 fresh ones (default: 0)")
+    parser.add_argument("--paired-with", default=None, metavar="SOLVER",
+                        help="one of --solvers: every other solver's base run is paired"
+                             " against its runs (seed by seed, stream by stream)")
     args = parser.parse_args(argv or [])
+    if args.paired_with is not None and args.paired_with not in args.solvers.split(","):
+        raise InputError(f"{args.paired_with!r} is not one of --solvers"
+                         f" ({args.solvers})", field="--paired-with")
     args.noise_streams = int_list(args.noise_streams, "--noise-streams", 0, distinct=True)
     require_at_least(1, jobs=args.jobs, seeds=args.seeds)
     require_at_least(0, first_seed=args.first_seed)
@@ -111,13 +130,15 @@ def main(argv=None) -> None:
             len(runs), len(seeds) * len(streams), 3)
     number = {v: k for k, v in enumerate(variants)}  # 0 is the base run
     rows = [_row(f"{solver}, variant {number[v]}" if v else solver, results[k],
-                 results[runs.index((solver, ""))] if v else None)
+                 _base_of(results, runs, solver, v, args.paired_with))
             for k, (solver, v) in enumerate(runs)]
     title = (f"{Path(args.scenario).name}, seeds {seeds.start}-{seeds.stop - 1}"
              + (f", sensor-noise streams {streams}" if streams != [0] else "")
              + (f", overrides {overrides}" if overrides else ""))
     print_table(title, ["solver", "captured (mean ± 95% CI)", "false alarms", "coverage",
                         "captured − base (paired)", "false alarms − base"], rows)
+    if args.paired_with is not None:
+        print(f"base: a variant's own solver's run; a solver's run, {args.paired_with}'s")
     for v in variants:
         if v:
             print(f"variant {number[v]}: {v}")

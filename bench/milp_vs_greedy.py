@@ -1,5 +1,6 @@
 """Whole episodes of the default scenario flown by milp and by greedy, over seeds: targets
-captured, false alarms, and greedy's mean per-decision gap to the optimum. Both plan on the
+captured, false alarms, greedy's mean per-decision gap to the optimum, and how often the
+optimum flies another first move. Both plan on the
 scenario's objective (the default's: cue and confirm; ``--set objective.mode=paper`` for J).
 
     planopt bench milp_vs_greedy [--seeds 10] [--first-seed 0] [--steps 200] [--horizon 4]
@@ -37,12 +38,14 @@ class _GreedyWithGap:
                                 time_limit=time_limit)
         self.gaps: list[float] = []
         self.proven: list[bool] = []
+        self.other_move: list[bool] = []  # milp's plan moves some UAV elsewhere at step 1
 
     def plan(self, window):
         decision = self.greedy.plan(window)
         exact = self.milp.plan(window)
         self.gaps.append((exact.bound - decision.objective) / abs(exact.bound))
         self.proven.append(exact.status == "optimal")
+        self.other_move.append([c[0] for c in exact.plan] != [c[0] for c in decision.plan])
         return decision
 
 
@@ -87,6 +90,7 @@ def one_seed(seed: int, args: argparse.Namespace, extra: dict) -> dict:
         "greedy_gap": float(np.mean(greedy.gaps)),
         "greedy_gap_max": float(np.max(greedy.gaps)),
         "proven": float(np.mean(greedy.proven)),
+        "other_move": float(np.mean(greedy.other_move)),
         "milp_optimal": milp_status.count("optimal") / len(milp_status),
         "milp_bounded": sum(d.bound is not None for d in milp_run.decisions)
         / len(milp_run.decisions),
@@ -110,6 +114,8 @@ def _summary(rows: list[dict], args: argparse.Namespace) -> None:
           f" {100 * max(r['greedy_gap_max'] for r in rows):.3f} %"
           f" (bound proven optimal at {100 * np.mean([r['proven'] for r in rows]):.1f} %"
           f" of decisions)")
+    print(f"  the optimum flies another first move than greedy's at"
+          f" {100 * np.mean([r['other_move'] for r in rows]):.1f} % of greedy's decisions")
     print(f"  milp decisions proven optimal: "
           f"{100 * np.mean([r['milp_optimal'] for r in rows]):.1f} %, with a bound:"
           f" {100 * np.mean([r['milp_bounded'] for r in rows]):.1f} %; median decision"

@@ -13,7 +13,7 @@ BENCH = Path(__file__).resolve().parents[1] / "bench"
 @pytest.mark.parametrize("args", [
     ["compare_search.py", "--seeds", "2", "--solvers", "greedy,random", "--jobs", "1",
      "--set", "steps=3", "--first-seed", "5", "--variant", "objective.confirm.w_hold=10",
-     "--noise-streams", "0,1"],
+     "--noise-streams", "0,1", "--paired-with", "random"],
     ["milp_vs_greedy.py", "--seeds", "1", "--steps", "2"],
     ["search_diagnosis.py", "--seeds", "1", "--jobs", "1", "--set", "steps=5"],
     ["search_headroom.py", "--seeds", "1", "--jobs", "1", "--set", "steps=20"],
@@ -88,6 +88,33 @@ def test_a_fresh_noise_stream_redraws_the_sensors_not_the_targets(monkeypatch):
     assert not np.array_equal(own[1], fresh[1])        # other sensor draws
     assert np.array_equal(fresh[1], fresh_again[1])    # a stream is reproducible
     assert np.array_equal(own[1], own_again[1])        # and 0 is the seed's own
+
+
+def test_paired_with_pairs_each_solver_against_that_solvers_runs(monkeypatch):
+    import importlib.util
+
+    import numpy as np
+
+    monkeypatch.syspath_prepend(str(BENCH))
+    spec = importlib.util.spec_from_file_location("compare_search", BENCH / "compare_search.py")
+    compare = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(compare)
+    runs = [("greedy", ""), ("greedy", "v"), ("milp", ""), ("milp", "v")]
+    results = np.arange(4)[:, None, None] * np.ones((4, 3, 3))
+    assert compare._base_of(results, runs, "greedy", "", "greedy") is None
+    assert compare._base_of(results, runs, "milp", "", None) is None
+    assert (compare._base_of(results, runs, "milp", "", "greedy") == 0).all()
+    assert (compare._base_of(results, runs, "milp", "v", "greedy") == 2).all()  # own base
+    row = compare._row("milp", results[2], compare._base_of(results, runs, "milp", "",
+                                                            "greedy"))
+    assert row[-2].startswith("+2.00")
+
+
+def test_bad_paired_with_exits_2():
+    done = subprocess.run([sys.executable, str(BENCH / "compare_search.py"), "--seeds", "1",
+                           "--solvers", "greedy", "--paired-with", "milp"],
+                          capture_output=True, text=True)
+    assert done.returncode == 2 and "--paired-with" in done.stderr, done.stderr
 
 
 def test_bad_noise_streams_exit_2():
