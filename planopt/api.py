@@ -119,6 +119,7 @@ def solve(scenario: ScenarioLike = None, *, solver: str | None = None, seed: int
                                                                options))
     module = model_module(loaded.kind)
     built = module.make_scenario_solver(loaded)
+    check_first_decision(loaded, built)  # before any progress is shown
     if isinstance(progress, Tracker):
         return module.run_scenario(loaded, built, tracker=progress, frames=frames)
     label = f"{loaded.solver.name} on {loaded.name}"

@@ -104,12 +104,17 @@ class MapSpec(_Spec):
     tau: Probability = Field(0.95, description="uncertainty regrowth chi <- 1 - tau (1 - chi)")
     pheromone: PheromoneSpec = PheromoneSpec()
 
-    @field_validator("prior")
+    @field_validator("prior", mode="before")
     @classmethod
-    def _prior_range(cls, value):
-        if isinstance(value, float | int) and not 0.0 <= value <= 1.0:
-            raise ValueError(f"must be 'calibrated' or a number in [0, 1], got {value}")
-        return value
+    def _prior_kind(cls, value):
+        """One message naming every allowed form (a union would name its first member's);
+        a per-cell map is checked value by value by the union."""
+        number = isinstance(value, float | int) and not isinstance(value, bool)
+        if isinstance(value, list) or value == "calibrated" or (
+                number and math.isfinite(value) and 0.0 <= value <= 1.0):
+            return value
+        raise ValueError("must be 'calibrated', a number in [0, 1] or Ly rows of Lx numbers"
+                         f" in [0, 1], got {value!r}" + _yaml_number_hint(value))
 
 
 class SearchWorldSpec(_Spec):

@@ -78,30 +78,41 @@ class HungarianSolver:
 
 def allowed_pairs(problem: AssignmentProblem, forbidden: Sequence[Sequence[int]],
                   capabilities: Sequence[Sequence[int] | None] | None) -> np.ndarray:
-    """(n, m) bool: may robot i serve machine j, from forbidden pairs and capabilities."""
+    """(n, m) bool: may robot i serve machine j, from forbidden pairs and capabilities.
+    InputError listing every index out of range."""
+    problems = pair_problems(problem, forbidden, capabilities)
+    if problems:
+        raise InputError("", problems=problems)
     n, m = problem.n_robots, problem.machine_pos.shape[0]
     allowed = np.ones((n, m), dtype=bool)
-    for k, pair in enumerate(forbidden):
-        i, j = pair
-        if not (0 <= i < n and 0 <= j < m):
-            raise InputError(f"forbidden[{k}] = {list(pair)}: robot must be in 0..{n - 1},"
-                             f" machine in 0..{m - 1}", field="solver.options.forbidden")
+    for i, j in forbidden:
         allowed[i, j] = False
-    if capabilities is not None:
-        if len(capabilities) != n:
-            raise InputError(f"needs one entry per robot ({n}), got {len(capabilities)}",
-                             field="solver.options.capabilities")
-        for i, machines in enumerate(capabilities):
-            if machines is None:
-                continue
-            bad = [j for j in machines if not 0 <= j < m]
-            if bad:
-                raise InputError(f"capabilities[{i}]: machine {bad[0]} not in 0..{m - 1}",
-                                 field="solver.options.capabilities")
+    for i, machines in enumerate(capabilities or ()):
+        if machines is not None:
             mask = np.zeros(m, dtype=bool)
             mask[list(machines)] = True
             allowed[i] &= mask
     return allowed
+
+
+def pair_problems(problem: AssignmentProblem, forbidden: Sequence[Sequence[int]],
+                  capabilities: Sequence[Sequence[int] | None] | None
+                  ) -> list[tuple[str, str]]:
+    """(field, message) for each forbidden pair or capability out of range."""
+    n, m = problem.n_robots, problem.machine_pos.shape[0]
+    problems = [("solver.options.forbidden", f"forbidden[{k}] = {list(pair)}: robot must be in"
+                 f" 0..{n - 1}, machine in 0..{m - 1}")
+                for k, pair in enumerate(forbidden)
+                if not (0 <= pair[0] < n and 0 <= pair[1] < m)]
+    if capabilities is not None and len(capabilities) != n:
+        return problems + [("solver.options.capabilities",
+                            f"needs one entry per robot ({n}), got {len(capabilities)}")]
+    for i, machines in enumerate(capabilities or ()):
+        bad = [j for j in machines or () if not 0 <= j < m]
+        if bad:
+            problems.append(("solver.options.capabilities",
+                             f"capabilities[{i}]: machine {bad[0]} not in 0..{m - 1}"))
+    return problems
 
 
 class MilpSolver:
@@ -136,8 +147,13 @@ class MilpSolver:
                 "capabilities" if self.capabilities else "must_serve")
             raise OptionError(name, "side constraints apply to one round of assignment"
                                     " (world.serve: once), not to routes")
-        allowed_pairs(problem, self.forbidden, self.capabilities)
-        self._must_columns(problem)
+        problems = pair_problems(problem, self.forbidden, self.capabilities)
+        needing = {int(j) for j in problem.tasks}
+        problems += [("solver.options.must_serve", f"machine {j} is not a needing machine"
+                      f" (needing: {problem.tasks.tolist()})")
+                     for j in self.must_serve if j not in needing]
+        if problems:
+            raise InputError("", problems=problems)
 
     def plan_routes(self, problem: AssignmentProblem) -> Decision:
         """Serving in sequence: the CP-SAT routing model (``routing.exact_routes``), hinted
@@ -164,13 +180,11 @@ class MilpSolver:
                                bound=solution.bound, info=info, routing=rp)
 
     def _must_columns(self, problem: AssignmentProblem) -> list[int]:
-        """Task columns of ``must_serve``; InputError for a machine that needs nothing."""
+        """Task columns of the ``must_serve`` machines that need material now: one served
+        earlier in the episode needs nothing more (``check`` refuses one that needs nothing
+        at the first decision)."""
         column = {int(j): k for k, j in enumerate(problem.tasks)}
-        for j in self.must_serve:
-            if j not in column:
-                raise InputError(f"machine {j} is not a needing machine (needing:"
-                                 f" {problem.tasks.tolist()})", field="solver.options.must_serve")
-        return [column[j] for j in self.must_serve]
+        return [column[j] for j in self.must_serve if j in column]
 
     def plan(self, problem: AssignmentProblem) -> Decision:
         started = time.perf_counter()

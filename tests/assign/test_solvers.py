@@ -97,6 +97,28 @@ def test_milp_option_errors_are_input_errors():
         make_solver("milp", {"forbiden": []}, model=MODEL)
 
 
+def test_milp_lists_every_bad_option_at_once():
+    from planopt.errors import InputError
+
+    problem = next(instances(1))
+    solver = MilpSolver(forbidden=[[0, 99], [99, 0]], capabilities=[[99], None],
+                        must_serve=[99])
+    with pytest.raises(InputError) as caught:
+        solver.check(problem)
+    fields = [field for field, _ in caught.value.problems]
+    assert fields == ["solver.options.forbidden"] * 2 + ["solver.options.capabilities",
+                                                           "solver.options.must_serve"]
+
+
+def test_must_serve_holds_while_the_machine_needs_material():
+    """A must_serve machine served earlier in the episode needs nothing more: the later
+    decisions are planned, not refused."""
+    problem = AssignmentProblem([[0, 0], [1, 1]], [[0.5, 0.5], [1, 0]], [False, True],
+                                [0.0, 1.0])
+    decision = MilpSolver(must_serve=[0]).plan(problem)
+    assert decision.status == "optimal" and decision.plan.count(1) == 1
+
+
 def test_no_tasks_or_no_robots():
     problem = AssignmentProblem([[0, 0]], [[0.5, 0.5]], [False], [0.0])
     for name in ("hungarian", "milp", "lp", "qp", "nearest", "priority"):
