@@ -62,6 +62,32 @@ def require_at_least(minimum: float, **flags: float) -> None:
                              field="--" + name.replace("_", "-"))
 
 
+MAX_SEEDS = 10_000  # as a report suite's entry
+SEED_HELP = f"seeds to run, 1..{MAX_SEEDS:,}"
+
+
+def require_at_most(maximum: float, **flags: float) -> None:
+    """InputError naming the flag of any value above ``maximum``."""
+    from planopt.errors import InputError
+
+    for name, value in flags.items():
+        if value > maximum:
+            raise InputError(f"must be at most {maximum:,g}, got {value:,}",
+                             field="--" + name.replace("_", "-"))
+
+
+def check_seeds(seeds: int, first_seed: int, jobs: int | None = None) -> None:
+    """--seeds 1..MAX_SEEDS, --first-seed >= 0 and --jobs 1..4 per core, before any run."""
+    import os
+
+    require_at_least(1, seeds=seeds)
+    require_at_most(MAX_SEEDS, seeds=seeds)
+    require_at_least(0, first_seed=first_seed)
+    if jobs is not None:
+        require_at_least(1, jobs=jobs)
+        require_at_most(4 * (os.cpu_count() or 1), jobs=jobs)
+
+
 def int_list(text: str, flag: str, low: int, high: int | None = None,
              distinct: bool = False) -> list[int]:
     """Whole numbers in low..high from "1,2", in the order given (repeats dropped, or an

@@ -9,6 +9,7 @@ times (enough to refuse a ten-hour run and accept a ten-second one).
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 import time
@@ -27,27 +28,33 @@ CASES = [
                                           "world.uavs": {"radar": 8, "optical": 8},
                                           "steps": 60}),
     ("uav_search H=6", None, {"solver.horizon": 6, "steps": 40}),
-    ("jobshop default", "scenarios/jobshop.yaml", {}),
-    ("jobshop large", "scenarios/jobshop_large.yaml", {}),
-    ("jobshop 200 episodes x 500 steps", "scenarios/jobshop.yaml",
+    ("jobshop default", "jobshop.yaml", {}),
+    ("jobshop large", "jobshop_large.yaml", {}),
+    ("jobshop 200 episodes x 500 steps", "jobshop.yaml",
      {"episodes": 200, "world.steps": 500}),
-    ("jobshop 30 robots, 100 machines", "scenarios/jobshop.yaml",
+    ("jobshop 30 robots, 100 machines", "jobshop.yaml",
      {"world.robots": 30, "world.machines": {"layout": "rows", "rows": 10, "cols": 10,
                                              "needing": 30}, "world.steps": 200}),
-    ("jobshop aisles (paths, routes)", "scenarios/jobshop_aisles.yaml", {}),
-    ("jobshop obstacles", "scenarios/jobshop_obstacles.yaml", {}),
-    ("aisles on a 0.01 grid, 50 episodes", "scenarios/jobshop_aisles.yaml",
+    ("jobshop aisles (paths, routes)", "jobshop_aisles.yaml", {}),
+    ("jobshop obstacles", "jobshop_obstacles.yaml", {}),
+    ("aisles on a 0.01 grid, 50 episodes", "jobshop_aisles.yaml",
      {"world.grid": 0.01, "episodes": 50}),
-    ("path floor, 300 random machines, 40 needing, 20 robots", "scenarios/jobshop_aisles.yaml",
+    ("path floor, 300 random machines, 40 needing, 20 robots", "jobshop_aisles.yaml",
      {"world.machines": {"layout": "random", "count": 300, "needing": 40},
       "world.robots": 20}),
 ]
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    argparse.ArgumentParser(prog="planopt bench budget", description=__doc__,
+                            formatter_class=argparse.RawDescriptionHelpFormatter
+                            ).parse_args(argv)
+    from planopt.scenario import SCENARIO_DIR  # the packaged files, wherever it is run from
+
     rows = []
-    for label, path, overrides in CASES:
-        scenario = planopt.load(path, overrides=overrides)
+    for label, name, overrides in CASES:
+        scenario = planopt.load(None if name is None else SCENARIO_DIR / name,
+                                overrides=overrides)
         est = planopt.estimate(scenario)
         started = time.perf_counter()
         planopt.solve(scenario)
@@ -61,4 +68,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(run(main))
+    sys.exit(run(main, sys.argv[1:]))

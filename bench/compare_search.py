@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _util import int_list, mean_pm, print_table, require_at_least, run  # noqa: E402
+from _util import SEED_HELP, check_seeds, int_list, mean_pm, print_table, run  # noqa: E402
 
 import planopt  # noqa: E402
 from planopt.errors import InputError  # noqa: E402
@@ -84,12 +84,14 @@ def _base_of(results: np.ndarray, runs: list, solver: str, variant: str,
 
 def _parse(argv) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="planopt bench compare_search")
-    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--seeds", type=int, default=10, help=SEED_HELP + " (default 10)")
     parser.add_argument("--first-seed", type=int, default=0,
                         help="seeds first-seed .. first-seed + seeds - 1")
-    parser.add_argument("--scenario", default=str(DEFAULT_SCENARIO))
-    parser.add_argument("--solvers", default=",".join(SOLVERS))
-    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--scenario", default=str(DEFAULT_SCENARIO),
+                        help="a uav_search scenario file (default: the packaged one)")
+    parser.add_argument("--solvers", default=",".join(SOLVERS),
+                        help=f"comma-separated solver names (default {','.join(SOLVERS)})")
+    parser.add_argument("--jobs", type=int, default=2, help="processes (default 2)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="scenario override, e.g. world.map.confirm=0.99")
     parser.add_argument("--variant", action="append", default=[], metavar="K=V;K=V",
@@ -106,8 +108,7 @@ def _parse(argv) -> argparse.Namespace:
         raise InputError(f"{args.paired_with!r} is not one of --solvers"
                          f" ({args.solvers})", field="--paired-with")
     args.noise_streams = int_list(args.noise_streams, "--noise-streams", 0, distinct=True)
-    require_at_least(1, jobs=args.jobs, seeds=args.seeds)
-    require_at_least(0, first_seed=args.first_seed)
+    check_seeds(args.seeds, args.first_seed, args.jobs)
     return args
 
 

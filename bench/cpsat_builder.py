@@ -41,7 +41,8 @@ def group_inputs(model):
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="planopt bench cpsat_builder", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--horizon", type=int, default=5)
     parser.add_argument("--windows", type=int, default=20)
     args = parser.parse_args()

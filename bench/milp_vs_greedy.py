@@ -17,7 +17,7 @@ import sys
 import time
 
 import numpy as np
-from _util import run  # bench/ is the script's folder: on sys.path
+from _util import SEED_HELP, check_seeds, require_at_least, run  # bench/ is on sys.path
 
 import planopt
 from planopt.scenario import parse_set_pairs
@@ -57,8 +57,9 @@ def _ci(values) -> str:
 
 
 def _parse(argv) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="planopt bench milp_vs_greedy")
-    parser.add_argument("--seeds", type=int, default=10)
+    parser = argparse.ArgumentParser(prog="planopt bench milp_vs_greedy",
+                                     description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seeds", type=int, default=10, help=SEED_HELP + " (default 10)")
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--time-limit", type=float, default=2.0)
     parser.add_argument("--workers", type=int, default=1)
@@ -66,7 +67,11 @@ def _parse(argv) -> argparse.Namespace:
     parser.add_argument("--horizon", type=int, default=4)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="scenario override, e.g. objective.mode=paper")
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    check_seeds(args.seeds, args.first_seed)
+    require_at_least(1, steps=args.steps, horizon=args.horizon, workers=args.workers)
+    require_at_least(0.01, time_limit=args.time_limit)
+    return args
 
 
 def one_seed(seed: int, args: argparse.Namespace, extra: dict) -> dict:

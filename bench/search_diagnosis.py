@@ -33,7 +33,14 @@ from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
-from _util import print_table, run  # bench/ is the script's folder: on sys.path
+from _util import (  # bench/ is the script's folder: on sys.path
+    SEED_HELP,
+    check_seeds,
+    print_table,
+    require_at_least,
+    require_at_most,
+    run,
+)
 
 import planopt
 from planopt.scenario import parse_set_pairs
@@ -235,13 +242,17 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(prog="planopt bench search_diagnosis",
                                  description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default=None, help="scenario file (default: the packaged one)")
-    ap.add_argument("--seeds", type=int, default=30)
+    ap.add_argument("--seeds", type=int, default=30, help=SEED_HELP + " (default 30)")
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2, help="processes")
-    ap.add_argument("--passes", type=int, default=200, help="sensor passes simulated")
+    ap.add_argument("--passes", type=int, default=200,
+                    help="sensor passes simulated, 1..100,000 (default 200)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="scenario override, e.g. solver.name=milp")
     args = ap.parse_args(argv)
+    check_seeds(args.seeds, args.first_seed, args.jobs)
+    require_at_least(1, passes=args.passes)
+    require_at_most(100_000, passes=args.passes)
     scenario = planopt.load(args.scenario, overrides=parse_set_pairs(args.set))
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:

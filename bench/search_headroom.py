@@ -34,7 +34,15 @@ import argparse
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
-from _util import int_list, mean_pm, print_table, require_at_least, run  # bench/ is on sys.path
+from _util import (  # bench/ is on sys.path
+    SEED_HELP,
+    check_seeds,
+    int_list,
+    mean_pm,
+    print_table,
+    require_at_least,
+    run,
+)
 
 import planopt
 from planopt.errors import InputError
@@ -131,7 +139,7 @@ def _init_worker() -> None:
 def _parse(argv) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="planopt bench search_headroom")
     parser.add_argument("--scenario", default=str(DEFAULT_SCENARIO))
-    parser.add_argument("--seeds", type=int, default=30)
+    parser.add_argument("--seeds", type=int, default=30, help=SEED_HELP + " (default 30)")
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--mass", type=float, default=0.3,
                         help="expected targets of a suspect told at a true cell")
@@ -144,8 +152,8 @@ def _parse(argv) -> argparse.Namespace:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = parser.parse_args(argv)
-    require_at_least(1, jobs=args.jobs, seeds=args.seeds)
-    require_at_least(0, first_seed=args.first_seed, track_steps=args.track_steps)
+    check_seeds(args.seeds, args.first_seed, args.jobs)
+    require_at_least(0, track_steps=args.track_steps)
     if not 0 < args.mass <= 1:
         raise InputError(f"must be in (0, 1] expected targets, got {args.mass}", field="--mass")
     return args

@@ -160,10 +160,14 @@ def main(argv: list[str]) -> int:
     if args.out is None:
         args.out = f"runs/{ALGORITHM}-seed{args.seed}"
     from planopt.errors import InputError
+    from planopt.results import check_folder
 
     if args.steps < 1 or args.steps > 1_000_000:
         raise InputError(f"--steps must be 1..1000000, got {args.steps}", field="--steps")
+    if not 0 <= args.seed < 2 ** 32:
+        raise InputError(f"must be 0 .. 2**32 - 1, got {args.seed}", field="--seed")
     out = Path(args.out)
+    check_folder(out, "--out")  # before training: a read-only place fails now, not at the end
     if out.exists():
         raise InputError(f"{out} exists; give a new folder", field="--out")
     config = SizeFreeConfig(seed=args.seed, steps=args.steps)

@@ -18,12 +18,16 @@ episodes; checkpoints and evaluations fall on iteration boundaries.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import io
 import json
+import signal
 import sys
+import threading
 import time
 import warnings
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -222,15 +226,59 @@ def train(config, world, out: Path, resume: bool = False, quiet: bool = False,
         _write_csv(out / "log.csv", run.rows)
     iterations = -(-config.episodes // config.n_envs)
     ran = 0
-    with track(iterations * config.n_envs, f"train {config.algorithm} seed {config.seed}",
-               quiet) as tracker:
+    with (track(iterations * config.n_envs, f"train {config.algorithm} seed {config.seed}",
+                quiet) as tracker, _stop_between_iterations() as stop):
         tracker.advance(run.iteration * config.n_envs)
         while run.iteration < iterations and (stop_after is None or ran < stop_after):
             mean_return = run.iterate()
             ran += 1
             run.close_period(iterations)
             tracker.advance(config.n_envs, run.note(mean_return))
+            if stop.signal is not None and run.iteration < iterations:
+                run.save(final=False)
+                print(f"saved {out}/resume.pt after {run.iteration * config.n_envs:,}"
+                      f" episodes; --resume continues it", file=sys.stderr)
+                stop.raise_it()
     return run.rows[-1]
+
+
+class _Stop:
+    """The first Ctrl-C (or SIGTERM) of a training run: seen between iterations."""
+
+    signal: int | None = None
+
+    def raise_it(self) -> None:
+        from planopt.cli import Terminated
+
+        raise Terminated if self.signal == signal.SIGTERM else KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def _stop_between_iterations():
+    """Why: an iteration stopped half-way cannot be resumed exactly, and a checkpoint comes
+    only every ``checkpoint_every`` episodes. So the first Ctrl-C or SIGTERM lets the
+    current iteration finish and the run be saved (then it stops as interrupted); a
+    second one stops at once. Outside the main thread signals cannot be caught: no-op."""
+    stop = _Stop()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+    before = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def first(signum, frame):
+        stop.signal = signum
+        for sig, handler in before.items():
+            signal.signal(sig, handler)  # a second signal acts as before: at once
+        print("\nstopping after this iteration, to save the run (again to stop now)",
+              file=sys.stderr)
+
+    for sig in before:
+        signal.signal(sig, first)
+    try:
+        yield stop
+    finally:
+        for sig, handler in before.items():
+            signal.signal(sig, handler)
 
 
 # -------------------------------------------------------------------------- CLI
@@ -288,6 +336,7 @@ def build_config(algorithm: str, args: argparse.Namespace):
     from planopt.scenario import parse_set_pairs, read_yaml
 
     data: dict[str, Any] = {}
+    origin: dict[str, str] = {}  # where each key came from, for the error's field
     if args.config:
         if Path(args.config).is_dir():
             raise InputError("is a folder; give a YAML file of Config fields",
@@ -296,23 +345,40 @@ def build_config(algorithm: str, args: argparse.Namespace):
         if not isinstance(loaded, dict):
             raise InputError("must hold a mapping of Config fields", source=args.config)
         data.update(loaded)
-    data.update(parse_set_pairs(args.set))
-    if args.seed is not None:
-        data["seed"] = args.seed
-    if args.episodes is not None:
-        data["episodes"] = args.episodes
-    problems = _config_problems(data)
-    if problems:
-        raise InputError("", source=args.config, problems=problems)
+    for key, value in parse_set_pairs(args.set).items():
+        data[key], origin[key] = value, f"--set {key}"
+    for flag, key in (("--seed", "seed"), ("--episodes", "episodes")):
+        if getattr(args, key) is not None:
+            data[key], origin[key] = getattr(args, key), flag
     if data.get("algorithm", algorithm) != algorithm:
         raise InputError(f"config says algorithm {data['algorithm']!r}, command says"
                          f" {algorithm!r}", field="algorithm")
     data["algorithm"] = algorithm
-    try:
-        return Config.from_dict(data)
-    except (TypeError, ValueError) as exc:  # Config joins its problems with "; "
+    problems = _all_config_problems(data)
+    if problems:
         raise InputError("", source=args.config, problems=[
-            ("config", part) for part in str(exc).split("; ")]) from None
+            (origin.get(key, key), message) for key, message in problems])
+    return Config.from_dict(data)
+
+
+def _all_config_problems(data: dict[str, Any]) -> list[tuple[str, str]]:
+    """(key, problem) for every unknown key, wrong type and out-of-range value at once:
+    the range checks run on the keys whose types are right."""
+    from learned.attsched import Config
+
+    known = [f.name for f in fields(Config)]
+    problems = [(key, f"unknown key; allowed: {', '.join(known)}")
+                for key in sorted(set(data) - set(known))]
+    typed = _config_problems(data)
+    bad = {key for key, _ in typed} | {key for key, _ in problems}
+    try:
+        Config.from_dict({k: v for k, v in data.items() if k not in bad})
+    except (TypeError, ValueError) as exc:  # Config joins its problems with "; "
+        for part in str(exc).split("; "):
+            key = part.split()[0].rstrip(",")
+            problems.append((key, part[len(key):].strip()) if key in known
+                            else ("config", part))
+    return problems + typed
 
 
 def training_estimate(config, world):
@@ -359,6 +425,24 @@ def _saved_run(out: Path):
                          field="--resume") from None
 
 
+RUN_FILES = ("resume.pt", "policy.pt", "log.csv", "config.json")
+
+
+def _refuse_a_run_there(out: Path) -> None:
+    """A folder holding any file of a run (a finished one may have lost its resume.pt) is
+    not overwritten without ``--force``."""
+    from planopt.errors import InputError
+
+    found = [name for name in RUN_FILES if (out / name).exists()]
+    if "resume.pt" in found:
+        raise InputError(f"{out} holds a run; pass --resume to continue it or --force to"
+                         " start afresh", field="--out")
+    if found:
+        raise InputError(f"{out} holds {', '.join(found)} of a run that cannot be resumed"
+                         " (no resume.pt); pass --force to start afresh there, or give"
+                         " another folder", field="--out")
+
+
 def main(algorithm: str, argv: list[str]) -> int:
     from learned import require_torch
     from planopt.errors import InputError
@@ -377,11 +461,9 @@ def main(algorithm: str, argv: list[str]) -> int:
         world = scenario.world
     else:
         world = AssignWorldSpec()
-    if out.exists() and not out.is_dir():
-        raise InputError(f"{out} is a file; the run folder must be a folder", field="--out")
     from planopt.results import check_folder
 
-    check_folder(out, "--out")
+    check_folder(out, "--out")  # names too long for the OS, a file, a read-only place
     if args.resume:
         if not (out / "resume.pt").is_file():
             raise InputError(f"no run to resume in {out} (resume.pt missing)", field="--resume")
@@ -394,9 +476,8 @@ def main(algorithm: str, argv: list[str]) -> int:
         if args.seed is not None and args.seed != config.seed:
             raise InputError(f"the run in {out} has seed {config.seed}", field="--seed")
         command = json.loads((out / "config.json").read_text()).get("command", command)
-    elif (out / "resume.pt").exists() and not args.force:
-        raise InputError(f"{out} holds a run; pass --resume to continue it or --force to"
-                         " start afresh", field="--out")
+    elif not args.force:
+        _refuse_a_run_there(out)
     from planopt import budget
 
     too_large = budget.problems(training_estimate(config, world))

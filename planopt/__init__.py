@@ -23,3 +23,8 @@ def __getattr__(name: str):
 
         return getattr(importlib.import_module(_PUBLIC[name]), name)
     raise AttributeError(f"module 'planopt' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    # the lazily imported names too, for tab completion and help()
+    return sorted(set(globals()) | set(_PUBLIC))

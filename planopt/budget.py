@@ -16,6 +16,8 @@ import os
 import resource
 from dataclasses import dataclass
 
+from planopt.errors import InputError
+
 MAX_RUN_ENV = "PLANOPT_MAX_RUN_S"
 DEFAULT_MAX_RUN_S = 600.0
 
@@ -72,11 +74,16 @@ def available_bytes() -> float:
 def max_run_seconds() -> float:
     """The longest estimated run accepted: ``PLANOPT_MAX_RUN_S`` seconds (default 600)."""
     text = os.environ.get(MAX_RUN_ENV)
+    if not text:  # unset or empty
+        return DEFAULT_MAX_RUN_S
     try:
-        value = float(text) if text else DEFAULT_MAX_RUN_S
+        value = float(text)
     except ValueError:
-        value = DEFAULT_MAX_RUN_S
-    return value if value > 0 else DEFAULT_MAX_RUN_S
+        value = float("nan")
+    if not value > 0:  # inf: no limit
+        raise InputError(f"must be a number of seconds above 0 (inf: no limit), got {text!r}",
+                         field=f"environment variable {MAX_RUN_ENV}")
+    return value
 
 
 def _size(n: float) -> str:

@@ -7,6 +7,8 @@ traceback), 1 internal error, 130 interrupted.
 from __future__ import annotations
 
 import argparse
+import errno
+import os
 import signal
 import sys
 import threading
@@ -30,14 +32,16 @@ def _overrides(args: argparse.Namespace):
 
     def for_kind(kind: str) -> dict:
         out = dict(pairs)
-        if args.solver is not None:
-            out["solver.name"] = args.solver
-        if args.seed is not None:
-            out["seed"] = args.seed
-        if args.time_limit is not None:
-            out["solver.time_limit"] = args.time_limit
-        if args.steps is not None and steps_field(kind) is not None:
-            out[steps_field(kind)] = args.steps
+        flags = {"--solver": ("solver.name", args.solver), "--seed": ("seed", args.seed),
+                 "--time-limit": ("solver.time_limit", args.time_limit),
+                 "--steps": (steps_field(kind), args.steps)}
+        for flag, (key, value) in flags.items():
+            if value is None or key is None:
+                continue
+            if key in pairs and pairs[key] != value:  # which one is meant is not clear
+                raise InputError(f"{flag} {value} and --set {key}={pairs[key]} disagree;"
+                                 " give one", field=flag)
+            out[key] = value
         return out
 
     return for_kind
@@ -51,6 +55,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from planopt.results import check_output, publish, staged_path, write_result
 
     # every output target is checked before the run, so a long run never ends in a traceback
+    if args.fps is not None and not args.animate:
+        raise InputError("sets the frame rate of --animate, which is not given", field="--fps")
+    args.fps = 10 if args.fps is None else args.fps
     animate_suffix = Path(args.animate).suffix.lower() if args.animate else ".gif"
     if animate_suffix not in (".gif", ".mp4"):
         raise InputError(f"{args.animate}: the file name must end in .gif or .mp4",
@@ -217,7 +224,7 @@ def _add_solve(sub) -> None:
     solve.add_argument("--animate", metavar="FILE.gif",
                        help="render the run, one frame per step, into a GIF (or an .mp4"
                             " where ffmpeg is installed); the job shop shows episode 0")
-    solve.add_argument("--fps", type=int, default=10, choices=range(1, 61), metavar="N",
+    solve.add_argument("--fps", type=int, default=None, choices=range(1, 61), metavar="N",
                        help="frames per second of --animate (1..60, default 10)")
     solve.add_argument("--force", action="store_true",
                        help="overwrite existing --out/--plot/--animate")
@@ -281,6 +288,9 @@ def _raise_terminated(signum, frame) -> None:
 def main(argv: list[str] | None = None) -> int:
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _raise_terminated)
+    for stream in (sys.stdout, sys.stderr):  # a name with 'é' on an ASCII terminal: no traceback
+        if hasattr(stream, "reconfigure"):
+            stream.reconfigure(errors="backslashreplace")
     parser = build_parser()
     # Verbs that hand their argv on (report, train, bench) take options before any
     # positional too: argparse leaves a leading "--help" or "--jobs 2" out of REMAINDER.
@@ -306,6 +316,33 @@ def exit_code(call) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `planopt solvers | head`: the reader has gone, say nothing
+        _silence_stdout()
+        return 141
+    except OSError as exc:
+        if not _is_stdout_error(exc):
+            raise
+        _silence_stdout()
+        print(f"error: cannot write to standard output: {exc.strerror}", file=sys.stderr)
+        return 1
+
+
+def _is_stdout_error(exc: OSError) -> bool:
+    """Whether ``exc`` came from writing to standard output (e.g. ``> /dev/full``)."""
+    try:
+        sys.stdout.flush()
+    except OSError:
+        return True
+    return exc.filename is None and exc.errno in (errno.ENOSPC, errno.EIO, errno.EPIPE)
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so the interpreter's own flush at exit raises nothing."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":

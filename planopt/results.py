@@ -187,6 +187,23 @@ def dumps(data: Any) -> str:
 MAX_NAME = 200  # characters in an output's file name: the temporary name adds about 20
 
 
+MAX_COMPONENT_BYTES = 255  # a folder or file name, on every common filesystem
+MAX_PATH_BYTES = 4000  # a whole path (Linux refuses 4096)
+
+
+def check_path_lengths(target: Path, flag: str) -> None:
+    """Each name in ``target`` within what filesystems take, so a run is not refused by
+    the OS only when it writes (``File name too long``)."""
+    if len(os.fsencode(target)) > MAX_PATH_BYTES:
+        raise InputError(f"the path has {len(os.fsencode(target)):,} bytes; at most"
+                         f" {MAX_PATH_BYTES:,}", field=flag)
+    for part in target.parts:
+        if len(os.fsencode(part)) > MAX_COMPONENT_BYTES:
+            raise InputError(f"a folder or file name in the path has {len(os.fsencode(part))}"
+                             f" bytes ({part[:20]}...); at most {MAX_COMPONENT_BYTES}",
+                             field=flag)
+
+
 def check_folder(path: str | Path, flag: str) -> Path:
     """An output folder that exists or can be made, and takes new files (checked by really
     creating one in the nearest folder that exists)."""
@@ -194,6 +211,7 @@ def check_folder(path: str | Path, flag: str) -> Path:
     if not text.strip():
         raise InputError("needs a folder name", field=flag)
     target = Path(text)
+    check_path_lengths(target, flag)
     if target.exists() and not target.is_dir():
         raise InputError(f"{text} exists and is not a folder", field=flag)
     _check_writable(target if target.is_dir() else target.parent, flag)
@@ -221,6 +239,7 @@ def check_output(path: str | Path, force: bool, flag: str, suffix: str) -> Path:
     if not text.strip():
         raise InputError("needs a file name", field=flag)
     target = Path(text)
+    check_path_lengths(target, flag)  # first: the OS refuses even to look at such a path
     if target.is_dir():
         raise InputError(f"{text} is a folder; give a file name ending in {suffix}", field=flag)
     if target.suffix.lower() != suffix:

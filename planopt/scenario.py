@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -15,6 +16,7 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import (
     BaseModel,
+    BeforeValidator,
     ConfigDict,
     Discriminator,
     Field,
@@ -143,9 +145,13 @@ class SearchWorldSpec(_Spec):
             if len(rows) != ly or any(len(r) != lx for r in rows):
                 problems.append((("map", "prior"),
                                  f"a prior map must have Ly={ly} rows of Lx={lx} values"))
+        if not self.uav_types:
+            problems.append((("uav_types",), "needs at least one UAV type (e.g. radar:"
+                             " {footprint_radius: 2, p_detect: 0.7, p_false: 0.15}); or leave"
+                             " uav_types out for the defaults"))
         if isinstance(self.uavs, dict):
             for name in self.uavs:
-                if name not in self.uav_types:
+                if name not in self.uav_types and self.uav_types:
                     problems.append((("uavs", name), f"unknown UAV type; defined: "
                                      f"{', '.join(self.uav_types)}"))
             total = sum(self.uavs.values())
@@ -157,7 +163,7 @@ class SearchWorldSpec(_Spec):
                 problems.append((("uavs",), "needs at least one UAV"))
             seen: dict[tuple[int, int], int] = {}
             for i, uav in enumerate(self.uavs):
-                if uav.type not in self.uav_types:
+                if uav.type not in self.uav_types and self.uav_types:
                     problems.append((("uavs", i, "type"), f"unknown UAV type {uav.type!r};"
                                      f" defined: {', '.join(self.uav_types)}"))
                 x, y = uav.start
@@ -170,6 +176,10 @@ class SearchWorldSpec(_Spec):
                 seen.setdefault(uav.start, i)
         if total > lx * ly:
             problems.append((("uavs",), f"{total} UAVs do not fit in {lx * ly} cells"))
+        if self.map.prior == "calibrated" and self.targets.count > lx * ly:
+            problems.append((("targets", "count"), f"{self.targets.count} targets on"
+                             f" {lx * ly} cells: the calibrated prior, count / cells, would"
+                             f" pass 1; at most {lx * ly}, or give world.map.prior a number"))
         if problems:
             raise _FieldErrors(problems)
         return self
@@ -355,10 +365,24 @@ class MachineLayoutSpec(_Spec):
         return self
 
 
+def _numbers(form: str):
+    """A before-validator: a list of as many numbers as ``form`` ("[x, y]") names, else one
+    message that shows the form (pydantic would name only the missing index)."""
+    count = form.count(",") + 1
+
+    def check(value):
+        if not isinstance(value, list | tuple) or len(value) != count:
+            raise ValueError(f"must be {count} numbers {form}, got {value!r}")
+        return value
+
+    return check
+
+
 class RectSpec(_Spec):
     """A rectangular obstacle (a wall, a rack): ``rect: [x_min, y_min, x_max, y_max]``."""
 
-    rect: tuple[Real, Real, Real, Real]
+    rect: Annotated[tuple[Real, Real, Real, Real],
+                    BeforeValidator(_numbers("[x_min, y_min, x_max, y_max]"))]
 
     @field_validator("rect")
     @classmethod
@@ -374,7 +398,7 @@ class RectSpec(_Spec):
 class DiscSpec(_Spec):
     """A round obstacle (a pillar): ``disc: [x, y]`` and its ``radius`` (arena units)."""
 
-    disc: tuple[Real, Real]
+    disc: Annotated[tuple[Real, Real], BeforeValidator(_numbers("[x, y]"))]
     radius: Real = Field(0.1, gt=0.0, le=2 * ARENA)
 
     @field_validator("disc")
@@ -386,9 +410,10 @@ class DiscSpec(_Spec):
 
 
 Obstacle = Annotated[
-    Annotated[RectSpec, Tag("rect")] | Annotated[DiscSpec, Tag("disc")],
-    Discriminator(lambda v: "disc" if isinstance(v, dict) and "disc" in v
-                  or isinstance(v, DiscSpec) else "rect"),
+    # capitalised tags: the error paths drop them (users wrote no such key)
+    Annotated[RectSpec, Tag("Rect")] | Annotated[DiscSpec, Tag("Disc")],
+    Discriminator(lambda v: "Disc" if isinstance(v, dict) and "disc" in v
+                  or isinstance(v, DiscSpec) else "Rect"),
 ]
 
 
@@ -548,15 +573,19 @@ def _proper_prefixes(path: str) -> list[str]:
 
 
 def _yaml_number_hint(value: Any) -> str:
-    """YAML 1.1 reads ``1e-05`` (no dot) as text: say how to write the number."""
+    """YAML 1.1 reads ``1e-05`` (no dot) and ``1.0e3`` (no sign) as text: say how to write
+    the number."""
     if isinstance(value, str):
         try:
             number = float(value)
         except ValueError:
             return ""
-        if math.isfinite(number) and "e" in value.lower() and "." not in value:
-            mantissa, _, exponent = value.lower().partition("e")
-            return f"; YAML reads it as text: write {mantissa}.0e{exponent}"
+        if math.isfinite(number) and "e" in value.lower():
+            # YAML 1.1's float needs a dot and a signed exponent: 1.0e+3, 1.0e-5
+            mantissa, _, exponent = value.strip().lower().partition("e")
+            mantissa += "" if "." in mantissa else ".0"
+            exponent = exponent if exponent[:1] in ("+", "-") else "+" + exponent
+            return f"; YAML reads it as text: write {mantissa}e{exponent}"
     return ""
 
 
@@ -577,7 +606,13 @@ def parse_set_pairs(items: list[str], flag: str = "--set") -> dict[str, Any]:
     ``paper``, ``[1, 2]`` are a number, a word, a list); errors name ``flag``."""
     out: dict[str, Any] = {}
     for item in items:
+        try:
+            item.encode("utf-8")
+        except UnicodeEncodeError:  # bytes the terminal could not decode, kept as surrogates
+            raise InputError(f"{os.fsencode(item)!r} is not valid UTF-8", field=flag) from None
         key, eq, text = item.partition("=")
+        if key.strip() in out:  # the last would win silently
+            raise InputError(f"{key.strip()} is set twice; give it once", field=flag)
         if not eq or not key.strip():
             raise InputError(f"{item!r} is not KEY=VALUE (e.g. objective.mode=paper)",
                              field=flag)
@@ -612,6 +647,9 @@ def parse_scenario(raw: Any, source: str = "<scenario>",
     if kind is None and "scenarios" in raw:
         raise InputError("this is a suite file (it lists 'scenarios'), not a scenario: run it"
                          " with `planopt report`", source=source, field="kind")
+    if kind is None:
+        raise InputError(f"missing: a scenario file names its model, e.g. `kind: uav_search`;"
+                         f" allowed: {', '.join(SCENARIO_KINDS)}", source=source, field="kind")
     if not isinstance(kind, str) or kind not in SCENARIO_KINDS:
         raise InputError(f"unknown kind {kind!r}; allowed: {', '.join(SCENARIO_KINDS)}",
                          source=source, field="kind")

@@ -121,3 +121,25 @@ def test_bad_noise_streams_exit_2():
     done = subprocess.run([sys.executable, str(BENCH / "compare_search.py"), "--seeds", "1",
                            "--noise-streams", "1,x"], capture_output=True, text=True)
     assert done.returncode == 2 and "--noise-streams" in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["search_diagnosis.py", "--seeds", "-2"], "error: --seeds: must be at least 1"),
+    (["search_diagnosis.py", "--seeds", "1", "--passes", "-5"], "error: --passes: must be"),
+    (["compare_search.py", "--seeds", "1000000000"], "error: --seeds: must be at most 10,000"),
+    (["milp_vs_greedy.py", "--seeds", "0"], "error: --seeds: must be at least 1"),
+    (["search_headroom.py", "--seeds", "5", "--jobs", "100000"], "error: --jobs: must be at"),
+    (["budget.py", "--bogus"], "unrecognized arguments: --bogus"),
+])
+def test_bad_benchmark_flags_exit_2_before_any_run(args, words):
+    done = subprocess.run([sys.executable, str(BENCH / args[0]), *args[1:]],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and words in done.stderr, done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_every_benchmark_has_help_that_runs_nothing():
+    for script in sorted(BENCH.glob("[!_]*.py")):
+        done = subprocess.run([sys.executable, str(script), "--help"], capture_output=True,
+                              text=True, timeout=60)
+        assert done.returncode == 0 and done.stdout.startswith("usage: planopt bench"), script

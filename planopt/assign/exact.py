@@ -211,11 +211,11 @@ class MilpSolver:
                started: float) -> Decision:
         from ortools.sat.python import cp_model
 
+        from planopt.cpsat import cp_solver
+
         n = problem.n_robots
-        solver = cp_model.CpSolver()
-        solver.parameters.max_time_in_seconds = max(self.time_limit - (time.perf_counter()
-                                                                       - started), 0.01)
-        solver.parameters.num_workers = self.num_workers
+        solver = cp_solver(max(self.time_limit - (time.perf_counter() - started), 0.01),
+                           self.num_workers)
         # The assignment LP is integral, so the root LP does the work: presolve only costs
         # time here (50 x 50 with side constraints: ~6 s with it, ~0.4 s without), and the
         # full linearisation lets the LP see every constraint.

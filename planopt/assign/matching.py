@@ -82,6 +82,8 @@ def _cp_sat(columns: np.ndarray, time_limit: float):
     """The copy-column assignment as a CP-SAT model; returns matched (rows, columns)."""
     from ortools.sat.python import cp_model
 
+    from planopt.cpsat import cp_solver
+
     n, c = columns.shape
     model = cp_model.CpModel()
     pairs = [(i, k) for i in range(n) for k in range(c) if columns[i, k] > 0]
@@ -91,9 +93,7 @@ def _cp_sat(columns: np.ndarray, time_limit: float):
     for k in range(c):  # c2: a unit takes at most one agent
         model.add_at_most_one(x[i, k] for i in range(n) if (i, k) in x)
     model.maximize(sum(int(round(columns[i, k] * SCORE_SCALE)) * v for (i, k), v in x.items()))
-    solver = cp_model.CpSolver()
-    solver.parameters.max_time_in_seconds = time_limit
-    solver.parameters.num_workers = 1
+    solver = cp_solver(time_limit)
     code = solver.solve(model)
     if code != cp_model.OPTIMAL:
         raise RuntimeError(f"hand-off CP-SAT model not solved to optimality: "

@@ -319,6 +319,8 @@ def exact_routes(problem: RoutingProblem, time_limit: float, seed: int = 0,
     """
     from ortools.sat.python import cp_model
 
+    from planopt.cpsat import cp_solver
+
     trivial = _trivial_solution(problem)
     if trivial is not None:
         return trivial
@@ -326,9 +328,7 @@ def exact_routes(problem: RoutingProblem, time_limit: float, seed: int = 0,
     circuit = _circuit_model(problem, scaled)
     if hint is not None:
         _hint_circuit(circuit, problem, scaled, hint)
-    solver = cp_model.CpSolver()
-    solver.parameters.max_time_in_seconds = float(time_limit)
-    solver.parameters.num_workers = int(workers)
+    solver = cp_solver(time_limit, workers)
     solver.parameters.random_seed = int(seed)
     status = solver.solve(circuit.model)
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):

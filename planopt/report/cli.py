@@ -31,15 +31,46 @@ def build_parser() -> argparse.ArgumentParser:
                                           " start a local Ray with --jobs CPUs")
     parser.add_argument("--fresh", action="store_true",
                         help="recompute every run, ignoring (and replacing) cached ones")
+    parser.add_argument("--force", action="store_true",
+                        help="write into an --out that holds other files or another suite's"
+                             " report (its report files are replaced)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     return parser
+
+
+def max_jobs(backend: str, address: str | None) -> int:
+    """Parallel runs allowed: on this machine 4 per core (runs are CPU-bound, and each
+    worker is a process of about 50 MB); on a Ray cluster 1,024."""
+    return 1024 if backend == "ray" else 4 * (os.cpu_count() or 1)
+
+
+MARKER = ".planopt-report"  # in a report folder: the suite's name, so a rerun may write there
+
+
+def check_report_folder(out: Path, suite_name: str, force: bool) -> None:
+    """A report folder is new, empty, or this suite's own report; anything else (a user's
+    files, another suite's report) is not overwritten without ``--force``."""
+    if not out.is_dir() or force or not any(out.iterdir()):
+        return
+    marker = out / MARKER
+    owner = marker.read_text(errors="replace").strip() if marker.is_file() else None
+    if owner == suite_name:
+        return
+    held = (f"the report of suite {owner[:60]!r}" if owner
+            else "files that are not a planopt report")
+    raise InputError(f"{out} holds {held}; give another folder, or pass --force to write"
+                     " this report there", field="--out")
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
-    if args.jobs < 1:
-        raise InputError(f"must be at least 1, got {args.jobs}", field="--jobs")
+    top = max_jobs(args.backend, args.address)
+    if not 1 <= args.jobs <= top:
+        raise InputError(f"must be 1 to {top}, got {args.jobs}"
+                         + (f" (this machine has {os.cpu_count()} cores; each job is a"
+                            " process of its own)" if args.backend == "local" else ""),
+                         field="--jobs")
     if args.address and args.backend != "ray":
         raise InputError("--address needs --backend ray", field="--address")
 
@@ -53,6 +84,9 @@ def main(argv: list[str] | None = None) -> int:
 
     suite = load_suite(args.suite)   # every input problem surfaces here, before any run
     out = check_folder(args.out or Path("reports") / suite.name, "--out")
+    check_report_folder(out, suite.name, args.force)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(out / MARKER, f"{suite.name}\n".encode())
     started = time.perf_counter()
     load_start = os.getloadavg()[0]
     started_utc = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M")

@@ -10,14 +10,17 @@ the suite file and the field (exit 2).
 from __future__ import annotations
 
 import contextlib
+import csv
 import glob
 import inspect
+import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Discriminator,
@@ -25,7 +28,6 @@ from pydantic import (
     Strict,
     Tag,
     ValidationError,
-    model_validator,
 )
 
 from planopt.api import load
@@ -38,8 +40,23 @@ from planopt.solvers import MODELS, check_options, solver_class, solver_names
 THREAD_OPTIONS = ("workers", "num_workers", "threads")
 MAX_SEEDS = 10_000      # seeds of one suite entry
 MAX_RUNS = 20_000       # runs of one suite (the search report has 480)
+def _distinct(seeds: list[int]) -> list[int]:
+    if len(set(seeds)) != len(seeds):  # a seed twice would count its runs twice
+        raise ValueError("seeds must be distinct")
+    return seeds
+
+
+def _folder_name(name: str) -> str:
+    """The suite's name is the default report folder's name: one plain folder name."""
+    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}", name):
+        raise ValueError(f"must be one folder name of 1-100 letters, digits, '.', '_' or '-',"
+                         f" not starting with '.', '_' or '-' (it names reports/<name>);"
+                         f" got {name[:60]!r}")
+    return name
+
+
 SeedList = Annotated[list[Annotated[int, Strict(), Field(ge=0)]],
-                     Field(min_length=1, max_length=MAX_SEEDS)]
+                     Field(min_length=1, max_length=MAX_SEEDS), AfterValidator(_distinct)]
 # a count (seeds 0..n-1) or a list of seeds; told apart by the input, so an error speaks of
 # the form the user wrote
 Seeds = Annotated[
@@ -93,7 +110,7 @@ class TrainingEntry(_Spec):
 
 
 class SuiteSpec(_Spec):
-    name: str
+    name: Annotated[str, AfterValidator(_folder_name)]
     title: str | None = None
     description: str | None = None
     seeds: Seeds = 3
@@ -101,12 +118,6 @@ class SuiteSpec(_Spec):
         default_factory=dict)
     scenarios: list[ScenarioEntry] = Field(min_length=1)
     training: list[TrainingEntry] = Field(default_factory=list)
-
-    @model_validator(mode="after")
-    def _seeds_unique(self) -> SuiteSpec:
-        if isinstance(self.seeds, list) and len(set(self.seeds)) != len(self.seeds):
-            raise ValueError("seeds must be distinct")
-        return self
 
 
 @dataclass(frozen=True)
@@ -351,7 +362,30 @@ def _training(entry: TrainingEntry, base: Path, field: str) -> TrainingLogs:
     files = sorted({f for k, p in enumerate(patterns)
                     for f in _log_files(p, base, f"{field}.logs"
                                         + ("" if isinstance(entry.logs, str) else f"[{k}]"))})
+    _check_columns(entry, files, field)
     return TrainingLogs(label=entry.label, files=tuple(files), x=entry.x, y=entry.y)
+
+
+def _check_columns(entry: TrainingEntry, files: list[str], field: str) -> None:
+    """Where logs exist, the x and y columns must be in some of them (a misspelt column
+    would otherwise only leave the figure out)."""
+    from planopt.report.training import Y_DEFAULTS
+
+    headers = set()
+    for name in files[:50]:  # the logs of one entry share their columns
+        with contextlib.suppress(OSError, UnicodeDecodeError, csv.Error):
+            with open(name, newline="") as handle:
+                headers.update(next(csv.reader(handle), []))
+    if not headers:
+        return
+    shown = ", ".join(sorted(headers)[:30])
+    if entry.x not in headers:
+        raise InputError(f"no column {entry.x!r} in the matched logs; they have: {shown}",
+                         field=f"{field}.x")
+    wanted = [entry.y] if entry.y else list(Y_DEFAULTS)
+    if not headers.intersection(wanted):
+        raise InputError(f"no column {' or '.join(map(repr, wanted))} in the matched logs;"
+                         f" they have: {shown}", field=f"{field}.y")
 
 
 def load_suite(path: str | Path) -> Suite:

@@ -28,6 +28,7 @@ import numpy as np
 from ortools.sat.python import cp_model
 from pydantic import Field
 
+from planopt.cpsat import cp_solver
 from planopt.errors import OptionError
 from planopt.search.fixing import lp_bound
 from planopt.search.linear_model import WindowModel, build_model, restrict
@@ -188,10 +189,8 @@ class MilpSolver:
                                           and model.n_paths > _LP_FIXING_PATHS)
 
     def _cp_solver(self, budget: float) -> cp_model.CpSolver:
-        solver = cp_model.CpSolver()
+        solver = cp_solver(budget, self.workers)
         prm = solver.parameters
-        prm.max_time_in_seconds = budget
-        prm.num_workers = self.workers
         if self.workers > 1:  # CP-SAT's default portfolio gives its LP worker no cover rows
             prm.subsolvers.extend(["max_lp", "pseudo_costs"])
         prm.cp_model_probing_level = 0  # probing costs more than it saves on these models

@@ -109,6 +109,35 @@ def test_interrupted_and_resumed_run_equals_an_uninterrupted_one(tmp_path, algor
     assert log("cut") == log("whole")
 
 
+def test_ctrl_c_finishes_the_iteration_and_saves_a_resumable_run(tmp_path, monkeypatch):
+    # checkpoints only at the end: a Ctrl-C in iteration 2 of 4 must still leave a run
+    # that --resume finishes exactly as if nothing had happened
+    import signal
+
+    import learned.attsched as attsched
+
+    config = tiny("att-sched", episodes=16, eval_every=8, checkpoint_every=16)
+    whole = train(config, WORLD, tmp_path / "whole", quiet=True)
+    real = attsched.collect_iteration
+
+    def ctrl_c_in_second(learner, env, iteration, *rest):
+        if iteration == 1:
+            signal.raise_signal(signal.SIGINT)  # mid-iteration, as a user's Ctrl-C
+        return real(learner, env, iteration, *rest)
+
+    monkeypatch.setattr(attsched, "collect_iteration", ctrl_c_in_second)
+    with pytest.raises(KeyboardInterrupt):
+        train(config, WORLD, tmp_path / "cut", quiet=True)
+    saved = torch.load(tmp_path / "cut" / "resume.pt", weights_only=False)
+    assert saved["iteration"] == 2  # the interrupted iteration was finished, then saved
+    monkeypatch.setattr(attsched, "collect_iteration", real)
+    resumed = train(config, WORLD, tmp_path / "cut", resume=True, quiet=True)
+    timing = {"wall_s", "train_s", "cpu_s"}
+    assert {k: v for k, v in resumed.items() if k not in timing} == \
+        {k: v for k, v in whole.items() if k not in timing}
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
 def test_missing_or_mismatched_checkpoint_is_an_input_error(tmp_path):
     with pytest.raises(InputError, match="not found"):
         AttSchedSolver(checkpoint=str(tmp_path / "nope.pt"))
@@ -157,12 +186,12 @@ def test_solver_classes_load_without_torch():
 
 @pytest.mark.parametrize(("args", "words"), [
     (["--set", "lr=["], "--set: 'lr=[': the value is not valid YAML"),
-    (["--set", "lr=.nan"], "lr must be a finite number"),
-    (["--set", "actor_units=[-1]"], "actor_units must be 1 to 8 layer widths"),
-    (["--set", "actor_units=abc"], "actor_units: Input should be a valid list"),
-    (["--set", "buffer_size=100000000000"], "buffer_size must be at most"),
-    (["--set", "episodes=1.5"], "episodes: Input should be a valid integer"),
-    (["--seed", "-1"], "seed must be >= 0"),
+    (["--set", "lr=.nan"], "--set lr: must be a finite number"),
+    (["--set", "actor_units=[-1]"], "--set actor_units: must be 1 to 8 layer widths"),
+    (["--set", "actor_units=abc"], "--set actor_units: Input should be a valid list"),
+    (["--set", "buffer_size=100000000000"], "--set buffer_size: must be at most"),
+    (["--set", "episodes=1.5"], "--set episodes: Input should be a valid integer"),
+    (["--seed", "-1"], "--seed: must be >= 0"),
 ])
 def test_bad_training_input_is_one_line_and_makes_no_run_folder(args, words, tmp_path, capsys):
     from planopt.cli import main
@@ -185,7 +214,7 @@ def test_damaged_runs_and_odd_paths_are_input_errors(tmp_path, capsys):
     (run / "resume.pt").write_bytes(b"\x80\x02 truncated")
     cases = [(["--config", str(tmp_path)], "is a folder"),
              (["--config", "/bin/sh"], "cannot read the file"),
-             (["--out", str(a_file)], "is a file"),
+             (["--out", str(a_file)], "exists and is not a folder"),
              (["--out", str(run), "--resume"], "config.json cannot be read")]
     for args, words in cases:
         assert main(["train", "att-sched", *args, "--quiet"]) == 2, args

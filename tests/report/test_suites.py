@@ -100,8 +100,14 @@ BAD = [
      "scenarios[0].solvers[0].options", "unknown option 'depth'"),
     ({"scenarios": [{"scenario": "uav_search_small", "solver": ["greedy"]}]},
      "scenarios[0].solver", "unknown key"),
-    ({"seeds": [1, 1], "scenarios": [{"scenario": "uav_search_small"}]}, "(top level)",
+    ({"seeds": [1, 1], "scenarios": [{"scenario": "uav_search_small"}]}, "seeds",
      "distinct"),
+    ({"scenarios": [{"scenario": "uav_search_small", "seeds": [1, 2, 1]}]},
+     "scenarios[0].seeds", "distinct"),
+    ({"name": "../../elsewhere", "scenarios": [{"scenario": "uav_search_small"}]}, "name",
+     "one folder name"),
+    ({"name": "", "scenarios": [{"scenario": "uav_search_small"}]}, "name",
+     "one folder name"),
     ({"scenarios": [{"scenario": "jobshop"}]}, "scenarios[0]", "no solvers for this"),
     ({"seeds": [], "scenarios": [{"scenario": "uav_search_small"}]}, "seeds",
      "at least 1 item"),
@@ -134,7 +140,27 @@ def test_missing_suite_file_and_bad_flags(tmp_path, capsys):
     assert f"error: {tmp_path / 'none.yaml'}: no such file" in capsys.readouterr().err
     path = write_suite(tmp_path, TINY)
     assert main(["report", str(path), "--jobs", "0"]) == 2
-    assert "error: --jobs: must be at least 1" in capsys.readouterr().err
+    assert "error: --jobs: must be 1 to" in capsys.readouterr().err
+    assert main(["report", str(path), "--jobs", "100000"]) == 2
+    assert "error: --jobs: must be 1 to" in capsys.readouterr().err
+
+
+def test_a_report_folder_of_other_files_or_another_suite_is_not_overwritten(tmp_path, capsys):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "report.md").write_text("my notes\n")
+    path = write_suite(tmp_path, TINY)
+    assert main(["report", str(path), "--out", str(mine), "--quiet"]) == 2
+    assert "holds files that are not a planopt report" in capsys.readouterr().err
+    assert (mine / "report.md").read_text() == "my notes\n"
+    out = tmp_path / "out"
+    assert main(["report", str(path), "--out", str(out), "--quiet"]) == 0
+    assert main(["report", str(path), "--out", str(out), "--quiet"]) == 0  # its own: rerun
+    other = write_suite(tmp_path, {**TINY, "name": "other"}, name="other.yaml")
+    assert main(["report", str(other), "--out", str(out), "--quiet"]) == 2
+    assert "holds the report of suite" in capsys.readouterr().err
+    assert main(["report", str(other), "--out", str(out), "--quiet", "--force"]) == 0
+    assert (out / ".planopt-report").read_text().strip() == "other"
 
 
 def test_suite_expansion_labels_options_and_threads(tmp_path):
@@ -263,3 +289,15 @@ def test_a_suite_lists_every_problem_at_once(tmp_path, capsys):
     fields = [line.split(": ")[2] for line in err.strip().splitlines()]
     assert fields == ["scenarios[0].world.gridd", "solvers.uav_search[1]",
                       "scenarios[1].scenario"], err
+
+
+@pytest.mark.parametrize(("column", "field"), [({"y": "nosuch"}, "training[0].y"),
+                                               ({"x": "nosuch"}, "training[0].x")])
+def test_a_training_column_missing_from_the_logs_is_an_error(tmp_path, capsys, column, field):
+    (tmp_path / "logs").mkdir()
+    (tmp_path / "logs" / "seed0.csv").write_text("episodes,eval_return\n0,-50\n500,-40\n")
+    path = write_suite(tmp_path, {**TINY, "training": [
+        {"label": "a", "logs": "logs/*.csv", **column}]})
+    assert main(["report", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert f"{field}: no column 'nosuch' in the matched logs; they have: episodes" in err

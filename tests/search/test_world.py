@@ -68,6 +68,7 @@ def test_radar_over_empty_area_false_alarms_at_the_rate_pf_implies(small_search)
 def test_target_motion_stays_in_grid_and_moves_at_speed_ratio(small_search):
     world = stationary_world(small_search, 1, world__grid=[6, 5],
                              world__targets={"count": 400, "speed_ratio": 0.4},
+                             world__map={"prior": 0.5},  # 400 on 30 cells: no calibrated prior
                              world__uavs=[{"type": "radar", "start": [1, 1], "heading": 0}])
     moved = 0
     for _ in range(10):

@@ -1,0 +1,103 @@
+"""The command line under hostile conditions: closed or full stdout, signals inside CP-SAT,
+undecodable arguments, bad environment values, conflicting flags, over-long paths."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from planopt.cli import main
+from planopt.scenario import SCENARIO_DIR
+
+SMALL = str(SCENARIO_DIR / "uav_search_small.yaml")
+PLANOPT = [sys.executable, "-m", "planopt"]
+
+
+def test_a_closed_stdout_is_exit_141_without_a_traceback():
+    # `planopt solvers --json | head -c 0`: the reader has gone before anything is written
+    proc = subprocess.Popen([*PLANOPT, "solvers", "--json"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    proc.stdout.close()
+    err = proc.communicate(timeout=60)[1].decode()
+    assert proc.returncode == 141 and "Traceback" not in err, err
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full")
+def test_a_full_stdout_is_one_error_line():
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([*PLANOPT, "solvers"], stdout=full, stderr=subprocess.PIPE,
+                              timeout=60, text=True)
+    assert done.returncode == 1
+    assert done.stderr.strip() == ("error: cannot write to standard output: No space left"
+                                   " on device")
+
+
+def test_ctrl_c_inside_a_cp_sat_solve_stops_the_run_as_interrupted():
+    # CP-SAT would take SIGINT for itself and the run would carry on to the end
+    proc = subprocess.Popen([*PLANOPT, "solve", str(SCENARIO_DIR / "jobshop_aisles.yaml"),
+                             "--solver", "milp", "--set", "solver.time_limit=0.5", "--quiet"],
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(4)  # past the imports, inside the episodes' CP-SAT solves
+    proc.send_signal(signal.SIGINT)
+    started = time.perf_counter()
+    err = proc.communicate(timeout=60)[1]
+    assert proc.returncode == 130 and err.strip().endswith("interrupted"), err
+    assert time.perf_counter() - started < 5  # within a solve's time limit, not the run's
+
+
+def test_undecodable_set_bytes_are_bad_input(capsys):
+    item = os.fsdecode(b"name=\xff\xfe")  # what Python makes of such an argv entry
+    assert main(["solve", SMALL, "--quiet", "--set", item]) == 2
+    assert capsys.readouterr().err.startswith("error: --set: b'name=\\xff\\xfe' is not valid")
+
+
+@pytest.mark.parametrize("value", ["abc", "-1", "0", "nan"])
+def test_a_bad_run_time_limit_in_the_environment_is_named(value, monkeypatch, capsys):
+    monkeypatch.setenv("PLANOPT_MAX_RUN_S", value)
+    assert main(["solve", SMALL, "--quiet", "--steps", "1"]) == 2
+    assert capsys.readouterr().err.startswith(
+        "error: environment variable PLANOPT_MAX_RUN_S: must be a number of seconds above 0")
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["--steps", "5", "--set", "steps=3"], "error: --steps: --steps 5 and --set steps=3"
+                                           " disagree"),
+    (["--solver", "greedy", "--set", "solver.name=sweep"], "error: --solver:"),
+    (["--set", "steps=3", "--set", "steps=4"], "error: --set: steps is set twice"),
+    (["--fps", "30"], "error: --fps: sets the frame rate of --animate"),
+])
+def test_flags_that_contradict_are_refused(args, words, capsys):
+    assert main(["solve", SMALL, "--quiet", *args]) == 2
+    assert capsys.readouterr().err.startswith(words)
+
+
+def test_a_flag_that_agrees_with_set_is_fine(tmp_path):
+    assert main(["solve", SMALL, "--quiet", "--steps", "2", "--set", "steps=2"]) == 0
+
+
+def test_an_over_long_folder_name_is_refused_before_the_run(tmp_path, capsys):
+    long = "d" * 300
+    assert main(["solve", SMALL, "--quiet", "--out", str(tmp_path / long / "r.json")]) == 2
+    assert "a folder or file name in the path has 300 bytes" in capsys.readouterr().err
+    assert main(["train", "maddpg", "--episodes", "1", "--out", str(tmp_path / long)]) == 2
+    assert "--out: a folder or file name" in capsys.readouterr().err
+
+
+def test_train_does_not_overwrite_a_run_that_lost_its_resume_file(tmp_path, capsys):
+    (tmp_path / "policy.pt").write_bytes(b"a finished run's policy")
+    assert main(["train", "maddpg", "--episodes", "1", "--out", str(tmp_path)]) == 2
+    assert "holds policy.pt of a run that cannot be resumed" in capsys.readouterr().err
+    assert (tmp_path / "policy.pt").read_bytes() == b"a finished run's policy"
+
+
+def test_size_free_training_checks_its_seed_and_folder_first(tmp_path, capsys):
+    assert main(["train", "size-free", "--steps", "1", "--seed", "-1",
+                 "--out", str(tmp_path / "x")]) == 2
+    assert "error: --seed: must be 0 .. 2**32 - 1" in capsys.readouterr().err
+    assert main(["train", "size-free", "--steps", "1", "--out",
+                 str(tmp_path / ("d" * 300) / "x")]) == 2
+    assert "error: --out: a folder or file name" in capsys.readouterr().err
