@@ -139,7 +139,7 @@ def cmd_solvers(args: argparse.Namespace) -> int:
     table = Table(title="registered solvers (options and types: planopt solvers --json)")
     for column in ("name", "category", "model"):  # what users type is never cut
         table.add_column(column, no_wrap=True)
-    table.add_column("what it is")
+    table.add_column("what it is", overflow="fold")  # a long name wraps, is not cut
     for info in infos:
         table.add_row(info.name, info.category, info.model, info.summary)
     Console().print(table)

@@ -214,9 +214,11 @@ def solver_info(name: str, model: str | None = None) -> SolverInfo:
 
 
 def _first_sentence(doc_lines: list[str]) -> str:
-    """The docstring's first sentence, which may run over several lines."""
+    """The docstring's first sentence, which may run over several lines, without its
+    reStructuredText literal quotes (a terminal shows them raw)."""
     paragraph = " ".join(line.strip() for line in
                          (doc_lines[:doc_lines.index("")] if "" in doc_lines else doc_lines))
+    paragraph = paragraph.replace("``", "")
     head, dot, _ = paragraph.partition(". ")
     return head + dot.strip()
 

@@ -27,6 +27,9 @@ def plot_episode(result: Result, path, episode: int = 0) -> None:
     save_figure(fig, path)
 
 
+MAX_PRIORITY_LABELS = 12  # needing machines whose priority is written beside them
+
+
 def _floor_panel(ax, result: Result, episode: int) -> None:
     """Machines (needing ones shaded by priority), each robot's path and first task."""
     import matplotlib.pyplot as plt
@@ -39,17 +42,25 @@ def _floor_panel(ax, result: Result, episode: int) -> None:
     plan = tr["first_plan"][episode] if tr["first_plan"] else []
     cmap = plt.get_cmap("Reds")
     top = max(float(priority.max()), 1e-9)
+    labelled = int(np.sum(needs)) <= MAX_PRIORITY_LABELS  # more overlap on packed floors
     for j, (x, y) in enumerate(machines):
         if needs[j]:
             colour = cmap(0.25 + 0.75 * priority[j] / top)
             ax.add_patch(plt.Rectangle((x - 0.06, y - 0.06), 0.12, 0.12, color=colour, ec="k",
                                        zorder=2))
-            ax.annotate(f"{priority[j]:.2f}", (x, y), xytext=(0, 10), textcoords="offset points",
-                        ha="center", fontsize=8)
+            if labelled:
+                ax.annotate(f"{priority[j]:.2f}", (x, y), xytext=(0, 10),
+                            textcoords="offset points", ha="center", fontsize=8)
         else:
             ax.add_patch(plt.Rectangle((x - 0.06, y - 0.06), 0.12, 0.12, fc="lightgrey",
                                        ec="grey", zorder=2))
         ax.add_patch(Circle((x, y), MACHINE_RADIUS, fill=False, ec="k", lw=0.5, zorder=3))
+    if not labelled:  # the shading alone, with its scale
+        from matplotlib.colors import ListedColormap, Normalize
+
+        shades = ListedColormap(cmap(np.linspace(0.25, 1.0, 256)))  # as the squares use
+        scale = plt.cm.ScalarMappable(cmap=shades, norm=Normalize(0.0, top))
+        ax.figure.colorbar(scale, ax=ax, fraction=0.04, pad=0.02, label="priority p_j")
     draw_obstacles(ax, tr)
     for i in range(traj.shape[1]):
         colour = ROBOT_COLOURS[i % len(ROBOT_COLOURS)]
@@ -71,7 +82,7 @@ def _floor_panel(ax, result: Result, episode: int) -> None:
     ax.set_ylabel("y")
     ax.set_title(f"{result.scenario['name']}: {result.solver.name}, seed {result.seed},"
                  f" episode {episode}\nred: needing machines (darker = higher priority),"
-                 " grey: not needing, black: obstacles, dotted: first assignment (route)",
+                 " grey: not needing,\nblack: obstacles, dotted: first assignment (route)",
                  fontsize=9)
     if traj.shape[1] <= 10:
         ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
