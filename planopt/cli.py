@@ -77,7 +77,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     try:
         result = api.solve(scenario, progress=not args.quiet, frames=bool(args.animate))
     except InputError as exc:  # e.g. a checkpoint's contents: name the file it came from
-        raise (exc if exc.source else exc.with_source(args.scenario or "scenario")) from None
+        raise (exc if exc.source else exc.with_source(_source(args.scenario))) from None
     console = Console()
     if not args.quiet:
         table = Table(title=f"{scenario.kind} '{scenario.name}': solver {result.solver.name},"
@@ -101,11 +101,19 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _source(path: str | None) -> str:
+    """The file a scenario's errors name: the one given, or the packaged default's path
+    (every error about one run names the same file)."""
+    from planopt.scenario import DEFAULT_SCENARIO
+
+    return path or str(DEFAULT_SCENARIO)
+
+
 def _load(path: str | None, overrides=None):
     """``planopt.load`` of a CLI path (None: the packaged default), overrides by kind."""
     from planopt import api
 
-    return api.load(path, overrides=overrides, source=path or "default scenario")
+    return api.load(path, overrides=overrides, source=_source(path))
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -117,8 +125,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
         solver = api.model_module(scenario.kind).make_scenario_solver(scenario)
         api.check_first_decision(scenario, solver)
     except InputError as exc:
-        raise (exc if exc.source else exc.with_source(args.scenario or "scenario")) from None
-    print(f"ok: {args.scenario or 'default scenario'}: {scenario.kind} '{scenario.name}',"
+        raise (exc if exc.source else exc.with_source(_source(args.scenario))) from None
+    print(f"ok: {_source(args.scenario)}: {scenario.kind} '{scenario.name}',"
           f" solver {scenario.solver.name}")
     return 0
 

@@ -767,6 +767,13 @@ def read_yaml(path: str | Path) -> Any:
         return parse_yaml(text)
     except YamlTooLarge as exc:
         raise InputError(str(exc), source=source) from None
+    except yaml.reader.ReaderError as exc:  # a character YAML does not allow (NUL, ...)
+        before = text[:exc.position]
+        line, column = before.count("\n") + 1, exc.position - (before.rfind("\n") + 1) + 1
+        code = exc.character if isinstance(exc.character, int) else ord(exc.character)
+        raise InputError(f"not valid YAML at line {line}, column {column}: the character"
+                         f" U+{code:04X} is not allowed in a YAML file",
+                         source=source) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

@@ -369,3 +369,21 @@ def test_a_bad_override_is_blamed_on_the_override_not_the_file(capsys):
     assert main(["solve", small, "--quiet", "--set", "objective.confirm.value_scale=[1,-1,1]"]) == 2
     err = capsys.readouterr().err
     assert "objective.confirm.value_scale[1]" in err and "given as an override" in err, err
+
+
+def test_a_character_yaml_forbids_is_named_with_its_line(tmp_path, capsys):
+    path = tmp_path / "nul.yaml"
+    path.write_bytes(b"kind: uav_search\nseed: 1\x00\n")
+    assert main(["validate", str(path)]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"error: {path}: not valid YAML at line 2, column 8: the character U+0000 is not"
+        " allowed in a YAML file")
+
+
+@pytest.mark.parametrize("args", [["--time-limit", "inf"], ["--solver", "nope"],
+                                  ["--solver", "enumerate", "--steps", "1"]])
+def test_errors_about_the_default_scenario_name_its_file(args, capsys):
+    from planopt.scenario import DEFAULT_SCENARIO
+
+    assert main(["solve", "--quiet", *args]) == 2
+    assert capsys.readouterr().err.startswith(f"error: {DEFAULT_SCENARIO}: ")
