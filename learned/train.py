@@ -227,7 +227,7 @@ def train(config, world, out: Path, resume: bool = False, quiet: bool = False,
     iterations = -(-config.episodes // config.n_envs)
     ran = 0
     with (track(iterations * config.n_envs, f"train {config.algorithm} seed {config.seed}",
-                quiet) as tracker, _stop_between_iterations() as stop):
+                quiet, unit="episodes") as tracker, _stop_between_iterations() as stop):
         tracker.advance(run.iteration * config.n_envs)
         while run.iteration < iterations and (stop_after is None or ran < stop_after):
             mean_return = run.iterate()

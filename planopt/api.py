@@ -123,7 +123,8 @@ def solve(scenario: ScenarioLike = None, *, solver: str | None = None, seed: int
     if isinstance(progress, Tracker):
         return module.run_scenario(loaded, built, tracker=progress, frames=frames)
     label = f"{loaded.solver.name} on {loaded.name}"
-    with track(module.progress_total(loaded), label, quiet=not progress) as tracker:
+    with track(module.progress_total(loaded), label, quiet=not progress,
+               unit=module.PROGRESS_UNIT) as tracker:
         return module.run_scenario(loaded, built, tracker=tracker or NULL_TRACKER,
                                    frames=frames)
 

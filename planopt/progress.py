@@ -32,12 +32,15 @@ NULL_TRACKER = Tracker(None, None)
 
 
 @contextmanager
-def track(total: int, description: str, quiet: bool = False) -> Iterator[Tracker]:
+def track(total: int, description: str, quiet: bool = False, unit: str = ""
+          ) -> Iterator[Tracker]:
+    """A bar of ``total`` units (``unit`` names them beside the count, e.g. "runs")."""
     if quiet:
         yield NULL_TRACKER
         return
     progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(),
-                        MofNCompleteColumn(), TimeElapsedColumn(), TextColumn("eta"),
+                        MofNCompleteColumn(), TextColumn(unit), TimeElapsedColumn(),
+                        TextColumn("eta"),
                         TimeRemainingColumn(), TextColumn("{task.fields[note]}"),
                         console=Console(stderr=True), transient=False)
     with progress:

@@ -29,6 +29,7 @@ from planopt.solvers import Solver, make_solver, solver_info
 
 MODEL = "robot_assignment"
 STEPS_FIELD = "world.steps"  # the episode length's field, for ``planopt.solve(steps=)``
+PROGRESS_UNIT = "decisions + steps"  # what ``progress_total`` counts
 OPTIMAL_TOLERANCE = 1e-9  # relative: a decision this close to the optimum counts as optimal
 
 def make_scenario_solver(scenario: RobotAssignmentScenario) -> Solver:

@@ -71,7 +71,7 @@ def run_suite(suite: Suite, out_dir: str | Path, *, backend: str = "local", jobs
               for s, key in zip(suite.runs, keys, strict=True)}
     cached_count = len(set(keys) - set(todo))
     description = f"{len(todo)} runs ({cached_count} cached)"
-    with track(len(todo), description, quiet or not todo) as tracker:
+    with track(len(todo), description, quiet or not todo, unit="runs") as tracker:
         def on_done(payload: dict[str, Any]) -> None:
             key = payload["key"]
             if payload["error"] is None:

@@ -26,6 +26,7 @@ from planopt.solvers import Solver, make_solver, solver_info
 
 MODEL = "uav_search"
 STEPS_FIELD = "steps"  # the episode length's field, for ``planopt.solve(steps=)``
+PROGRESS_UNIT = "steps"  # what ``progress_total`` counts
 
 
 def make_scenario_solver(scenario: UavSearchScenario) -> Solver:
