@@ -15,6 +15,7 @@ interval-indexed LP relaxation) all solve or bound that one objective.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from itertools import combinations_with_replacement, permutations
@@ -321,6 +322,7 @@ def exact_routes(problem: RoutingProblem, time_limit: float, seed: int = 0,
 
     from planopt.cpsat import cp_solver
 
+    started = time.perf_counter()
     trivial = _trivial_solution(problem)
     if trivial is not None:
         return trivial
@@ -328,7 +330,8 @@ def exact_routes(problem: RoutingProblem, time_limit: float, seed: int = 0,
     circuit = _circuit_model(problem, scaled)
     if hint is not None:
         _hint_circuit(circuit, problem, scaled, hint)
-    solver = cp_solver(time_limit, workers)
+    # the model's build counts against the limit: a decision keeps to solver.time_limit
+    solver = cp_solver(max(time_limit - (time.perf_counter() - started), 0.01), workers)
     solver.parameters.random_seed = int(seed)
     status = solver.solve(circuit.model)
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
