@@ -348,8 +348,13 @@ def build_config(algorithm: str, args: argparse.Namespace):
     for key, value in parse_set_pairs(args.set).items():
         data[key], origin[key] = value, f"--set {key}"
     for flag, key in (("--seed", "seed"), ("--episodes", "episodes")):
-        if getattr(args, key) is not None:
-            data[key], origin[key] = getattr(args, key), flag
+        value = getattr(args, key)
+        if value is None:
+            continue
+        if origin.get(key, "").startswith("--set") and data[key] != value:
+            raise InputError(f"{flag} {value} and --set {key}={data[key]} disagree; give one",
+                             field=flag)
+        data[key], origin[key] = value, flag
     if data.get("algorithm", algorithm) != algorithm:
         raise InputError(f"config says algorithm {data['algorithm']!r}, command says"
                          f" {algorithm!r}", field="algorithm")
@@ -473,6 +478,9 @@ def main(algorithm: str, argv: list[str]) -> int:
             raise InputError("--resume continues the saved run with its own config; drop"
                              " --config/--set/--scenario/--episodes", field="--resume")
         config, world = saved
+        if config.algorithm != algorithm:
+            raise InputError(f"the run in {out} is {config.algorithm}'s; resume it with"
+                             f" planopt train {config.algorithm}", field="--resume")
         if args.seed is not None and args.seed != config.seed:
             raise InputError(f"the run in {out} has seed {config.seed}", field="--seed")
         command = json.loads((out / "config.json").read_text()).get("command", command)

@@ -12,6 +12,7 @@ import os
 import signal
 import sys
 import threading
+import traceback
 from importlib.metadata import entry_points
 from pathlib import Path
 
@@ -78,16 +79,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         result = api.solve(scenario, progress=not args.quiet, frames=bool(args.animate))
     except InputError as exc:  # e.g. a checkpoint's contents: name the file it came from
         raise (exc if exc.source else exc.with_source(_source(args.scenario))) from None
-    console = Console()
-    if not args.quiet:
-        table = Table(title=f"{scenario.kind} '{scenario.name}': solver {result.solver.name},"
-                      f" seed {result.seed}")
-        table.add_column("metric")
-        table.add_column("value", justify="right")
-        for label, value in result.summary_rows():
-            table.add_row(label, value)
-        console.print(table)
-    for flag, target in targets.items():
+    for flag, target in targets.items():  # the outputs first: a closed stdout loses none
         staged = staged_path(target)
         if flag == "--out":
             write_result(result, staged)
@@ -96,7 +88,16 @@ def cmd_solve(args: argparse.Namespace) -> int:
         else:
             api.animate(result, staged, fps=args.fps)
         publish(staged, target, args.force, flag)
-        if not args.quiet:
+    if not args.quiet:
+        table = Table(title=f"{scenario.kind} '{scenario.name}': solver {result.solver.name},"
+                      f" seed {result.seed}")
+        table.add_column("metric")
+        table.add_column("value", justify="right")
+        for label, value in result.summary_rows():
+            table.add_row(label, value)
+        console = Console()
+        console.print(table)
+        for target in targets.values():
             console.print(f"wrote {target}")
     return 0
 
@@ -328,20 +329,29 @@ def exit_code(call) -> int:
         _silence_stdout()
         return 141
     except OSError as exc:
-        if not _is_stdout_error(exc):
-            raise
-        _silence_stdout()
-        print(f"error: cannot write to standard output: {exc.strerror}", file=sys.stderr)
-        return 1
+        if _is_stdout_error(exc):
+            _silence_stdout()
+            print(f"error: cannot write to standard output: {exc.strerror}", file=sys.stderr)
+            return 1
+        if exc.filename and exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO):
+            # the machine's trouble, not planopt's: one line, the file and the reason
+            print(f"error: cannot write {exc.filename}: {exc.strerror}", file=sys.stderr)
+            return 1
+        raise
 
 
 def _is_stdout_error(exc: OSError) -> bool:
-    """Whether ``exc`` came from writing to standard output (e.g. ``> /dev/full``)."""
+    """Whether ``exc`` came from writing to standard output (``> /dev/full``), not from an
+    output file on a full disk: stdout fails again, or the failing write was rich's
+    console on stdout (which drops its buffer, so stdout then flushes)."""
     try:
         sys.stdout.flush()
     except OSError:
         return True
-    return exc.filename is None and exc.errno in (errno.ENOSPC, errno.EIO, errno.EPIPE)
+    frames = [frame for frame, _ in traceback.walk_tb(exc.__traceback__)]
+    innermost = frames[-1].f_locals if frames else {}
+    return any(value is sys.stdout or getattr(value, "file", None) is sys.stdout
+               for value in (innermost.get("self"), innermost.get("file")))
 
 
 def _silence_stdout() -> None:

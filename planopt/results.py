@@ -161,6 +161,12 @@ def _umask() -> int:
     return mask
 
 
+def _write_all(handle, data: bytes) -> None:
+    handle.write(data)
+    handle.flush()
+    os.fsync(handle.fileno())
+
+
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same folder and a rename,
     so a reader never sees a half-written file and an interrupted write leaves the old one."""
@@ -169,12 +175,13 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
+            _write_all(handle, data)
         # mkstemp makes the file 0600; give it the mode a plain open() would have.
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
+    except OSError as exc:  # e.g. a full disk: say which output could not be written
+        Path(tmp).unlink(missing_ok=True)
+        raise OSError(exc.errno, exc.strerror, str(path)) from exc
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
@@ -184,7 +191,7 @@ def dumps(data: Any) -> str:
     return json.dumps(data, indent=2, default=_json_default, allow_nan=False) + "\n"
 
 
-MAX_NAME = 200  # characters in an output's file name: the temporary name adds about 20
+MAX_NAME = 200  # bytes of an output's file name: the staged name adds about 35 of 255
 
 
 MAX_COMPONENT_BYTES = 255  # a folder or file name, on every common filesystem
@@ -244,9 +251,9 @@ def check_output(path: str | Path, force: bool, flag: str, suffix: str) -> Path:
         raise InputError(f"{text} is a folder; give a file name ending in {suffix}", field=flag)
     if target.suffix.lower() != suffix:
         raise InputError(f"{text}: the file name must end in {suffix}", field=flag)
-    if len(target.name) > MAX_NAME:
-        raise InputError(f"the file name has {len(target.name)} characters; at most {MAX_NAME}",
-                         field=flag)
+    if len(os.fsencode(target.name)) > MAX_NAME:  # bytes: the OS's limit is in bytes
+        raise InputError(f"the file name has {len(os.fsencode(target.name))} bytes; at most"
+                         f" {MAX_NAME}", field=flag)
     _check_writable(target.parent, flag)
     if os.path.lexists(target) and not force:  # a dangling link is a name taken too
         what = "is a link to nothing" if not target.exists() else "exists"

@@ -550,7 +550,8 @@ def pydantic_problems(exc: ValidationError, reference: str = "the scenario refer
             message = f"unknown key (check the spelling; see {reference} in README)"
         elif "input" in err and err["type"] not in ("missing",) and not isinstance(
                 err["input"], dict | list) and "got " not in message:
-            message += f" (got {err['input']!r})" + _yaml_number_hint(err["input"])
+            message += f" (got {err['input']!r})" + _yaml_number_hint(
+                err["input"], whole=err["type"].startswith("int"))
         path = _field_path(loc)
         # A union reports one error per member; keep the first, most specific one.
         problems.setdefault(path, message)
@@ -572,7 +573,7 @@ def _proper_prefixes(path: str) -> list[str]:
     return [path[:i] for i, c in enumerate(path) if c in ".[" and i > 0]
 
 
-def _yaml_number_hint(value: Any) -> str:
+def _yaml_number_hint(value: Any, whole: bool = False) -> str:
     """YAML 1.1 reads ``1e-05`` (no dot) and ``1.0e3`` (no sign) as text: say how to write
     the number."""
     if isinstance(value, str):
@@ -580,6 +581,8 @@ def _yaml_number_hint(value: Any) -> str:
             number = float(value)
         except ValueError:
             return ""
+        if whole and math.isfinite(number) and number.is_integer() and "e" in value.lower():
+            return f"; YAML reads it as text: write {int(number)}"
         if math.isfinite(number) and "e" in value.lower():
             # YAML 1.1's float needs a dot and a signed exponent: 1.0e+3, 1.0e-5
             mantissa, _, exponent = value.strip().lower().partition("e")
@@ -611,6 +614,9 @@ def parse_set_pairs(items: list[str], flag: str = "--set") -> dict[str, Any]:
         except UnicodeEncodeError:  # bytes the terminal could not decode, kept as surrogates
             raise InputError(f"{os.fsencode(item)!r} is not valid UTF-8", field=flag) from None
         key, eq, text = item.partition("=")
+        if len(key) > 200:
+            raise InputError(f"the key {key[:60]!r}... has {len(key):,} characters; a field"
+                             " path is a few words", field=flag)
         if key.strip() in out:  # the last would win silently
             raise InputError(f"{key.strip()} is set twice; give it once", field=flag)
         if not eq or not key.strip():
@@ -740,6 +746,9 @@ def parse_yaml(text: str) -> Any:
     except RecursionError:  # e.g. 20,000 nested brackets: the loader recurses per level
         raise YamlTooLarge("the document nests too deeply (a scenario is a few levels"
                            " deep)") from None
+    except ValueError as exc:  # an integer of over 4,300 digits (Python's int limit)
+        why = str(exc).split("; use sys.")[0]  # Python's own advice is not the user's
+        raise YamlTooLarge(f"a value cannot be read ({why})") from None
     _check_expansion(data)
     return data
 

@@ -27,6 +27,22 @@ def test_a_closed_stdout_is_exit_141_without_a_traceback():
 
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full")
+def test_a_full_disk_under_an_output_is_one_line_naming_it(tmp_path, monkeypatch, capsys):
+    import errno
+
+    import planopt.results as results
+
+    def full(handle, data):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(results, "_write_all", full)
+    assert main(["solve", SMALL, "--quiet", "--steps", "1", "--out",
+                 str(tmp_path / "r.json")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: cannot write {tmp_path}/") and "No space left" in err
+    assert list(tmp_path.iterdir()) == []  # no partial file left
+
+
 def test_a_full_stdout_is_one_error_line():
     with open("/dev/full", "w") as full:
         done = subprocess.run([*PLANOPT, "solvers"], stdout=full, stderr=subprocess.PIPE,
@@ -101,3 +117,45 @@ def test_size_free_training_checks_its_seed_and_folder_first(tmp_path, capsys):
     assert main(["train", "size-free", "--steps", "1", "--out",
                  str(tmp_path / ("d" * 300) / "x")]) == 2
     assert "error: --out: a folder or file name" in capsys.readouterr().err
+
+
+def test_outputs_are_written_before_the_summary_so_a_closed_stdout_loses_none(tmp_path):
+    out = tmp_path / "r.json"
+    proc = subprocess.Popen([*PLANOPT, "solve", SMALL, "--steps", "2", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()
+    err = proc.communicate(timeout=120)[1].decode()
+    assert out.is_file() and "Traceback" not in err, err
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["--set", "steps=" + "9" * 5000], "error: --set: steps: a value cannot be read"),
+    (["--set", "k" * 1000 + "=1"], "has 1,000 characters; a field path is a few words"),
+])
+def test_values_and_keys_too_long_to_read_are_bad_input(args, words, capsys):
+    assert main(["solve", SMALL, "--quiet", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --set: ") and words in err and len(err) < 400, err
+
+
+def test_routing_with_no_time_to_search_falls_back_to_rounds(tmp_path):
+    out = tmp_path / "r.json"
+    assert main(["solve", str(SCENARIO_DIR / "jobshop_aisles.yaml"), "--solver", "routing",
+                 "--time-limit", "0.000001", "--steps", "2", "--set", "episodes=2",
+                 "--quiet", "--out", str(out)]) == 0
+    import json
+
+    decisions = json.loads(out.read_text())["decisions"]
+    assert decisions and all(len(d["plan"]) == 10 for d in decisions)  # every robot routed
+
+
+def test_train_flags_and_set_must_agree_and_resume_keeps_the_algorithm(tmp_path, capsys):
+    assert main(["train", "att-sched", "--seed", "1", "--set", "seed=2",
+                 "--out", str(tmp_path / "a")]) == 2
+    assert "error: --seed: --seed 1 and --set seed=2 disagree" in capsys.readouterr().err
+    run = tmp_path / "m"
+    assert main(["train", "maddpg", "--quiet", "--out", str(run), "--set", "n_envs=4",
+                 "--set", "batch_size=16", "--set", "buffer_size=200", "--set",
+                 "eval_episodes=2", "--set", "checkpoint_every=4", "--episodes", "4"]) == 0
+    assert main(["train", "att-sched", "--resume", "--out", str(run)]) == 2
+    assert "is maddpg's; resume it with planopt train maddpg" in capsys.readouterr().err

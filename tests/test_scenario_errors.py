@@ -387,3 +387,10 @@ def test_errors_about_the_default_scenario_name_its_file(args, capsys):
 
     assert main(["solve", "--quiet", *args]) == 2
     assert capsys.readouterr().err.startswith(f"error: {DEFAULT_SCENARIO}: ")
+
+
+def test_an_integer_written_with_an_exponent_gets_the_integer_hint(tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text("kind: uav_search\nseed: 1e3\n")
+    assert main(["validate", str(path)]) == 2
+    assert capsys.readouterr().err.strip().endswith("YAML reads it as text: write 1000")

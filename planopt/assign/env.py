@@ -183,6 +183,16 @@ class JobShopEnv:
         """(B, m) priorities (a copy): 0 where nothing is needed, summing to 1 per episode."""
         return self._priority.T.copy()
 
+    def episode_state(self, episode: int) -> dict[str, np.ndarray]:
+        """One episode's robot_pos (n, 2), machine_pos (m, 2), needs, served (m,) bool and
+        priority (m,), copies. Why not the properties: each copies the whole batch, so a
+        decision per episode would cost O(B^2) (100,000 episodes took hours)."""
+        e = episode
+        return {"robot_pos": self._pos[:, :, e].T.copy(),
+                "machine_pos": self._mpos[:, :, e].T.copy(),
+                "needs": self._needs[:, e].copy(), "served": self._served[:, e].copy(),
+                "priority": self._priority[:, e].copy()}
+
     # ------------------------------------------------------------------ reset
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None

@@ -124,10 +124,11 @@ def problem_from_env(env, episode: int, time_limit: float = 10.0, grid=None
     """The decision data of episode ``episode`` of a ``JobShopEnv`` now. With a
     ``PathGrid`` the travel distances are its shortest paths; when the env serves in
     sequence, the tasks are the needing machines not served yet."""
-    needs = env.needs[episode]
+    state = env.episode_state(episode)
+    needs = state["needs"]
     if env.sequence:
-        needs = needs & ~env.served[episode]
-    robot_pos = env.robot_pos[episode]
+        needs = needs & ~state["served"]
+    robot_pos = state["robot_pos"]
     travel = between = None
     if grid is not None:
         # only the tasks' distances: a field per machine is a Dijkstra run on the grid
@@ -135,7 +136,7 @@ def problem_from_env(env, episode: int, time_limit: float = 10.0, grid=None
         travel = np.full((len(robot_pos), env.n_machines), np.inf)
         travel[:, tasks] = grid.distance(robot_pos, tasks)
         between = grid.between(tasks) if env.sequence else None
-    return AssignmentProblem(robot_pos, env.machine_pos[episode], needs, env.priority[episode],
+    return AssignmentProblem(robot_pos, state["machine_pos"], needs, state["priority"],
                              step=env.t, time_limit=time_limit, travel=travel,
                              between=between, sequence=env.sequence)
 

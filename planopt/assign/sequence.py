@@ -120,4 +120,11 @@ class RoutingSolver:
         if rp.n_tasks and not rp.n_robots:
             return routes_decision(problem, (), "infeasible", started)
         solution = heuristic_routes(rp, self.time_limit)
+        if not solution.routes:  # OR-Tools found no first solution in a very short limit
+            from planopt.assign.routing import hungarian_assign, rounds_routes
+
+            return routes_decision(problem, rounds_routes(rp, hungarian_assign), "heuristic",
+                                   started, routing=rp,
+                                   info={"fallback": "rounds of hungarian: OR-Tools routing"
+                                                     " found no routes in the time limit"})
         return routes_decision(problem, solution.routes, "heuristic", started, routing=rp)

@@ -183,3 +183,13 @@ def test_batched_episodes_step_as_if_alone():
             o, r, _, i = env.step(actions[t, b][None])
             np.testing.assert_array_equal(obs[b], o[0])
             assert reward[b] == r[0] and info["collisions"][b] == i["collisions"][0]
+
+
+def test_one_episodes_state_is_that_episode_of_the_batch_views():
+    env = JobShopEnv(AssignWorldSpec(), batch=4)
+    env.reset(seed=5)
+    env.step(np.zeros((4, env.n_robots, 2)))
+    for e in range(4):
+        state = env.episode_state(e)
+        for name in ("robot_pos", "machine_pos", "needs", "served", "priority"):
+            assert np.array_equal(state[name], getattr(env, name)[e]), name
