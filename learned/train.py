@@ -433,12 +433,17 @@ def _saved_run(out: Path):
 RUN_FILES = ("resume.pt", "policy.pt", "log.csv", "config.json")
 
 
-def _refuse_a_run_there(out: Path) -> None:
+def _refuse_a_run_there(out: Path, force: bool) -> None:
     """A folder holding any file of a run (a finished one may have lost its resume.pt) is
-    not overwritten without ``--force``."""
+    not overwritten without ``force``; a run file that is a folder is refused either way."""
     from planopt.errors import InputError
 
     found = [name for name in RUN_FILES if (out / name).exists()]
+    odd = [name for name in found if not (out / name).is_file()]
+    if odd:  # --force could not replace them either
+        raise InputError(f"{out}/{odd[0]} is not a file; remove it", field="--out")
+    if force:
+        return
     if "resume.pt" in found:
         raise InputError(f"{out} holds a run; pass --resume to continue it or --force to"
                          " start afresh", field="--out")
@@ -484,8 +489,8 @@ def main(algorithm: str, argv: list[str]) -> int:
         if args.seed is not None and args.seed != config.seed:
             raise InputError(f"the run in {out} has seed {config.seed}", field="--seed")
         command = json.loads((out / "config.json").read_text()).get("command", command)
-    elif not args.force:
-        _refuse_a_run_there(out)
+    else:
+        _refuse_a_run_there(out, args.force)
     from planopt import budget
 
     too_large = budget.problems(training_estimate(config, world))

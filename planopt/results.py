@@ -219,6 +219,8 @@ def check_folder(path: str | Path, flag: str) -> Path:
         raise InputError("needs a folder name", field=flag)
     target = Path(text)
     check_path_lengths(target, flag)
+    if target.is_symlink() and not target.exists():
+        raise InputError(f"{text} is a link to nothing (or a loop of links)", field=flag)
     if target.exists() and not target.is_dir():
         raise InputError(f"{text} exists and is not a folder", field=flag)
     _check_writable(target if target.is_dir() else target.parent, flag)
@@ -227,6 +229,9 @@ def check_folder(path: str | Path, flag: str) -> Path:
 
 def _check_writable(folder: Path, flag: str) -> None:
     while not folder.exists():  # the nearest folder that exists must take new entries
+        if folder.is_symlink():  # a folder to be made where a dangling link is
+            raise InputError(f"{folder} is a link to nothing (or a loop of links)",
+                             field=flag)
         folder = folder.parent
     if not folder.is_dir():
         raise InputError(f"{folder} is a file, not a folder", field=flag)

@@ -159,3 +159,33 @@ def test_train_flags_and_set_must_agree_and_resume_keeps_the_algorithm(tmp_path,
                  "eval_episodes=2", "--set", "checkpoint_every=4", "--episodes", "4"]) == 0
     assert main(["train", "att-sched", "--resume", "--out", str(run)]) == 2
     assert "is maddpg's; resume it with planopt train maddpg" in capsys.readouterr().err
+
+
+def test_dangling_links_and_folders_in_place_of_run_files_are_refused_first(tmp_path, capsys):
+    (tmp_path / "link").symlink_to(tmp_path / "nowhere" / "run")
+    assert main(["train", "size-free", "--steps", "1", "--out", str(tmp_path / "link")]) == 2
+    assert "is a link to nothing" in capsys.readouterr().err
+    assert main(["solve", SMALL, "--quiet", "--out", str(tmp_path / "link" / "r.json")]) == 2
+    assert "is a link to nothing" in capsys.readouterr().err
+    (tmp_path / "run" / "resume.pt").mkdir(parents=True)
+    assert main(["train", "maddpg", "--episodes", "1", "--force",
+                 "--out", str(tmp_path / "run")]) == 2
+    assert "resume.pt is not a file; remove it" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no FIFOs")
+def test_a_fifo_among_training_logs_is_skipped_not_waited_on(tmp_path):
+    import yaml
+
+    (tmp_path / "logs").mkdir()
+    (tmp_path / "logs" / "seed0.csv").write_text("\ufeffepisodes,eval_return\n0,-5\n9,-4\n")
+    os.mkfifo(tmp_path / "logs" / "pipe.csv")
+    suite = {"name": "fifo", "seeds": 1,
+             "scenarios": [{"scenario": "uav_search_small", "solvers": ["sweep"],
+                            "overrides": {"steps": 2}}],
+             "training": [{"label": "a", "logs": "logs/*.csv"}]}
+    path = tmp_path / "suite.yaml"
+    path.write_text(yaml.safe_dump(suite))
+    done = subprocess.run([*PLANOPT, "report", str(path), "--out", str(tmp_path / "out"),
+                           "--quiet"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr  # the BOM'd log's columns are read, too

@@ -53,6 +53,8 @@ def check_report_folder(out: Path, suite_name: str, force: bool) -> None:
     if not out.is_dir() or force or not any(out.iterdir()):
         return
     marker = out / MARKER
+    if marker.exists() and not marker.is_file():
+        raise InputError(f"{marker} is not a file; remove it", field="--out")
     owner = marker.read_text(errors="replace").strip() if marker.is_file() else None
     if owner == suite_name:
         return

@@ -348,6 +348,8 @@ def _log_files(pattern: str, base: Path, field: str) -> list[str]:
                          " logs/*/log.csv)", field=field)
     started, files = time.perf_counter(), []
     for name in glob.iglob(str(base / pattern), recursive=True):
+        if not Path(name).is_file():  # a FIFO or /dev/zero would block or never end
+            continue
         files.append(name)
         if len(files) > MAX_LOG_FILES or time.perf_counter() - started > MAX_GLOB_S:
             raise InputError(f"{pattern!r} matches more than {len(files) - 1:,} files or walks"
@@ -374,8 +376,8 @@ def _check_columns(entry: TrainingEntry, files: list[str], field: str) -> None:
     headers = set()
     for name in files[:50]:  # the logs of one entry share their columns
         with contextlib.suppress(OSError, UnicodeDecodeError, csv.Error):
-            with open(name, newline="") as handle:
-                headers.update(next(csv.reader(handle), []))
+            with open(name, newline="", encoding="utf-8-sig") as handle:
+                headers.update(next(csv.reader([handle.readline(65536)]), []))
     if not headers:
         return
     shown = ", ".join(sorted(headers)[:30])

@@ -31,7 +31,7 @@ def read_log(path: str | Path) -> list[dict[str, float]]:
     cell is NaN. LogTooLarge past MAX_LOG_BYTES, so a stray huge file cannot fill memory."""
     if Path(path).stat().st_size > MAX_LOG_BYTES:
         raise LogTooLarge(f"{path} is larger than {MAX_LOG_BYTES // 2 ** 20} MB")
-    with Path(path).open(newline="") as handle:
+    with Path(path).open(newline="", encoding="utf-8-sig") as handle:  # a BOM is no column
         return [{k: _number(v) for k, v in row.items() if isinstance(k, str)}
                 for row in csv.DictReader(handle)]
 
