@@ -1,7 +1,8 @@
 """The ``planopt`` command: solve, validate, solvers, train, report, bench.
 
 Exit codes: 0 success, 2 bad input (printed as ``error: <file>: <field>: <what>``, no
-traceback), 1 internal error, 130 interrupted.
+traceback), 1 internal error (or a full stdout or disk, one line), 130 interrupted, 141
+stdout's reader gone, 143 terminated.
 """
 
 from __future__ import annotations
@@ -49,9 +50,6 @@ def _overrides(args: argparse.Namespace):
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    from rich.console import Console
-    from rich.table import Table
-
     from planopt import api
     from planopt.results import check_output, publish, staged_path, write_result
 
@@ -89,17 +87,24 @@ def cmd_solve(args: argparse.Namespace) -> int:
             api.animate(result, staged, fps=args.fps)
         publish(staged, target, args.force, flag)
     if not args.quiet:
-        table = Table(title=f"{scenario.kind} '{scenario.name}': solver {result.solver.name},"
-                      f" seed {result.seed}")
-        table.add_column("metric")
-        table.add_column("value", justify="right")
-        for label, value in result.summary_rows():
-            table.add_row(label, value)
-        console = Console()
-        console.print(table)
-        for target in targets.values():
-            console.print(f"wrote {target}")
+        _print_summary(scenario, result, list(targets.values()))
     return 0
+
+
+def _print_summary(scenario, result, written: list[Path]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{scenario.kind} '{scenario.name}': solver {result.solver.name},"
+                  f" seed {result.seed}")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for label, value in result.summary_rows():
+        table.add_row(label, value)
+    console = Console()
+    console.print(table)
+    for target in written:
+        console.print(f"wrote {target}")
 
 
 def _source(path: str | None) -> str:

@@ -30,16 +30,12 @@ def plot_episode(result: Result, path, episode: int = 0) -> None:
 MAX_PRIORITY_LABELS = 12  # needing machines whose priority is written beside them
 
 
-def _floor_panel(ax, result: Result, episode: int) -> None:
-    """Machines (needing ones shaded by priority), each robot's path and first task."""
+def _draw_machines(ax, machines, needs, priority) -> None:
+    """Needing machines shaded by priority (labelled, or a colour bar on packed floors),
+    the others grey."""
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
 
-    tr = result.trace
-    traj = tr["trajectory"][:, episode]                      # (T + 1, n, 2)
-    machines, needs = tr["machine_pos"][episode], tr["needs"][episode]
-    priority = tr["priority"][episode]
-    plan = tr["first_plan"][episode] if tr["first_plan"] else []
     cmap = plt.get_cmap("Reds")
     top = max(float(priority.max()), 1e-9)
     labelled = int(np.sum(needs)) <= MAX_PRIORITY_LABELS  # more overlap on packed floors
@@ -61,6 +57,19 @@ def _floor_panel(ax, result: Result, episode: int) -> None:
         shades = ListedColormap(cmap(np.linspace(0.25, 1.0, 256)))  # as the squares use
         scale = plt.cm.ScalarMappable(cmap=shades, norm=Normalize(0.0, top))
         ax.figure.colorbar(scale, ax=ax, fraction=0.04, pad=0.02, label="priority p_j")
+
+
+def _floor_panel(ax, result: Result, episode: int) -> None:
+    """Machines (needing ones shaded by priority), each robot's path and first task."""
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
+
+    tr = result.trace
+    traj = tr["trajectory"][:, episode]                      # (T + 1, n, 2)
+    machines, needs = tr["machine_pos"][episode], tr["needs"][episode]
+    priority = tr["priority"][episode]
+    plan = tr["first_plan"][episode] if tr["first_plan"] else []
+    _draw_machines(ax, machines, needs, priority)
     draw_obstacles(ax, tr)
     for i in range(traj.shape[1]):
         colour = ROBOT_COLOURS[i % len(ROBOT_COLOURS)]

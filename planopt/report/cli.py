@@ -44,6 +44,17 @@ def max_jobs(backend: str, address: str | None) -> int:
     return 1024 if backend == "ray" else 4 * (os.cpu_count() or 1)
 
 
+def _report_folder(args: argparse.Namespace, suite_name: str) -> Path:
+    """The checked report folder, made and marked as this suite's."""
+    from planopt.results import atomic_write_bytes, check_folder
+
+    out = check_folder(args.out or Path("reports") / suite_name, "--out")
+    check_report_folder(out, suite_name, args.force)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(out / MARKER, f"{suite_name}\n".encode())
+    return out
+
+
 MARKER = ".planopt-report"  # in a report folder: the suite's name, so a rerun may write there
 
 
@@ -82,13 +93,10 @@ def main(argv: list[str] | None = None) -> int:
     from planopt.report.runner import run_suite
     from planopt.report.suite import load_suite
     from planopt.report.tables import results_table, timing_table, write_csv
-    from planopt.results import atomic_write_bytes, check_folder
+    from planopt.results import atomic_write_bytes
 
     suite = load_suite(args.suite)   # every input problem surfaces here, before any run
-    out = check_folder(args.out or Path("reports") / suite.name, "--out")
-    check_report_folder(out, suite.name, args.force)
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(out / MARKER, f"{suite.name}\n".encode())
+    out = _report_folder(args, suite.name)
     started = time.perf_counter()
     load_start = os.getloadavg()[0]
     started_utc = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M")
