@@ -609,6 +609,11 @@ def parse_set_pairs(items: list[str], flag: str = "--set") -> dict[str, Any]:
     ``paper``, ``[1, 2]`` are a number, a word, a list); errors name ``flag``."""
     out: dict[str, Any] = {}
     for item in items:
+        key = item.partition("=")[0].strip()
+        inside = [k for k in out if k.startswith(key + ".") or key.startswith(k + ".")]
+        if inside:  # `world.grid=...` and `world={...}`: one would drop the other
+            raise InputError(f"{key} and {inside[0]} overlap (one holds the other); give"
+                             " one", field=flag)
         try:
             item.encode("utf-8")
         except UnicodeEncodeError:  # bytes the terminal could not decode, kept as surrogates

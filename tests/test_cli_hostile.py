@@ -85,6 +85,8 @@ def test_a_bad_run_time_limit_in_the_environment_is_named(value, monkeypatch, ca
     (["--solver", "greedy", "--set", "solver.name=sweep"], "error: --solver:"),
     (["--set", "steps=3", "--set", "steps=4"], "error: --set: steps is set twice"),
     (["--fps", "30"], "error: --fps: sets the frame rate of --animate"),
+    (["--set", "world.grid=[20, 20]", "--set", "world={grid: [12, 10]}"],
+     "error: --set: world and world.grid overlap"),
 ])
 def test_flags_that_contradict_are_refused(args, words, capsys):
     assert main(["solve", SMALL, "--quiet", *args]) == 2

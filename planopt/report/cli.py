@@ -115,8 +115,9 @@ def main(argv: list[str] | None = None) -> int:
                    jobs=args.jobs, address=args.address, started_utc=started_utc,
                    wall_s=time.perf_counter() - started, load_start=load_start)
     blocks = build(suite, run, info, out)
-    atomic_write_bytes(out / "report.md", to_markdown(blocks).encode())
-    atomic_write_bytes(out / "report.html", to_html(blocks, suite.title, out).encode())
+    atomic_write_bytes(out / "report.md", to_markdown(blocks).encode(errors="backslashreplace"))
+    atomic_write_bytes(out / "report.html", to_html(blocks, suite.title, out).encode(
+        errors="backslashreplace"))
     if not args.quiet:
         print(f"wrote {out}/report.md, report.html, results.csv ({len(outcomes)} rows),"
               f" timing.csv: {run.ran} run now, {run.cached} cached, {run.failed} failed,"

@@ -75,7 +75,8 @@ class SolverEntry(_Spec):
     name: str
     label: str | None = None
     options: dict[str, Any] | None = None
-    time_limit: float | None = Field(None, gt=0.0, description="seconds per decision")
+    time_limit: Annotated[float, Strict()] | None = Field(  # strict: "1e-1" is text in YAML
+        None, gt=0.0, le=1e6, description="seconds per decision")
     overrides: dict[str, Any] = Field(
         default_factory=dict, description="dotted scenario keys for this entry only (e.g."
                                           " objective.mode), over the scenario's overrides")

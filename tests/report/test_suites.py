@@ -108,6 +108,9 @@ BAD = [
      "one folder name"),
     ({"name": "", "scenarios": [{"scenario": "uav_search_small"}]}, "name",
      "one folder name"),
+    ({"scenarios": [{"scenario": "uav_search_small", "solvers": [
+        {"name": "greedy", "time_limit": "1e-1"}]}]},
+     "scenarios[0].solvers[0].time_limit", "write 1.0e-1"),
     ({"scenarios": [{"scenario": "jobshop"}]}, "scenarios[0]", "no solvers for this"),
     ({"seeds": [], "scenarios": [{"scenario": "uav_search_small"}]}, "seeds",
      "at least 1 item"),
