@@ -168,11 +168,18 @@ def main(argv: list[str]) -> int:
         raise InputError(f"must be 0 .. 2**32 - 1, got {args.seed}", field="--seed")
     out = Path(args.out)
     check_folder(out, "--out")  # before training: a read-only place fails now, not at the end
-    if out.exists():
-        raise InputError(f"{out} exists; give a new folder", field="--out")
+    try:  # made now, exclusively: a second run into the same folder stops here
+        out.mkdir(parents=True)
+    except FileExistsError:
+        raise InputError(f"{out} exists; give a new folder", field="--out") from None
     config = SizeFreeConfig(seed=args.seed, steps=args.steps)
     command = "planopt train size-free " + " ".join(argv)
-    figures = train(config, out, quiet=args.quiet, command=command)
+    try:
+        figures = train(config, out, quiet=args.quiet, command=command)
+    except BaseException:
+        if out.is_dir() and not any(out.iterdir()):
+            out.rmdir()  # nothing was kept: a rerun may use the name
+        raise
     if not args.quiet:
         print(f"wrote {out}/policy.pt; hinge {figures['hinge']:.4f},"
               f" {figures['wall_s']:.0f} s", file=sys.stderr)

@@ -431,6 +431,29 @@ def _saved_run(out: Path):
 
 
 RUN_FILES = ("resume.pt", "policy.pt", "log.csv", "config.json")
+LOCK = ".planopt-train.lock"
+
+
+@contextlib.contextmanager
+def _one_writer(out: Path):
+    """An exclusive lock on ``out`` for the run: a second ``planopt train`` into the same
+    folder (started meanwhile, past the checks above) stops at once instead of both
+    overwriting each other's files. Where there is no fcntl (Windows), no lock."""
+    from planopt.errors import InputError
+
+    try:
+        import fcntl
+    except ImportError:
+        yield
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / LOCK, "a") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise InputError(f"another planopt train is writing into {out}; wait for it or"
+                             " give another folder", field="--out") from None
+        yield
 
 
 def _refuse_a_run_there(out: Path, force: bool) -> None:
@@ -496,7 +519,9 @@ def main(algorithm: str, argv: list[str]) -> int:
     too_large = budget.problems(training_estimate(config, world))
     if too_large:
         raise InputError("", source=args.scenario or args.config, problems=too_large)
-    last = train(config, world, out, resume=args.resume, quiet=args.quiet, command=command)
+    with _one_writer(out):
+        last = train(config, world, out, resume=args.resume, quiet=args.quiet,
+                     command=command)
     if not args.quiet:
         print(f"wrote {out}/policy.pt, {out}/log.csv; final eval return"
               f" {last['eval_return']:.2f} after {last['episodes']} episodes,"

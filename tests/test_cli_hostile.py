@@ -191,3 +191,31 @@ def test_a_fifo_among_training_logs_is_skipped_not_waited_on(tmp_path):
     done = subprocess.run([*PLANOPT, "report", str(path), "--out", str(tmp_path / "out"),
                            "--quiet"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr  # the BOM'd log's columns are read, too
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="no fcntl")
+def test_a_second_training_into_a_folder_in_use_stops_at_once(tmp_path, capsys):
+    import fcntl
+
+    from learned.train import LOCK
+
+    with open(tmp_path / LOCK, "a") as held:  # as a running `planopt train` holds it
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        assert main(["train", "maddpg", "--episodes", "1", "--force",
+                     "--out", str(tmp_path)]) == 2
+    assert "another planopt train is writing into" in capsys.readouterr().err
+    assert not (tmp_path / "config.json").exists()
+
+
+def test_report_files_that_are_folders_are_refused_before_the_runs(tmp_path, capsys):
+    import yaml
+
+    suite = {"name": "odd", "seeds": 1, "scenarios": [
+        {"scenario": "uav_search_small", "solvers": ["sweep"], "overrides": {"steps": 2}}]}
+    path = tmp_path / "suite.yaml"
+    path.write_text(yaml.safe_dump(suite))
+    out = tmp_path / "out"
+    (out / "results.csv").mkdir(parents=True)
+    assert main(["report", str(path), "--out", str(out), "--quiet", "--force"]) == 2
+    assert "results.csv is not a file; remove it" in capsys.readouterr().err
+    assert not (out / "runs").exists()

@@ -56,16 +56,23 @@ def _report_folder(args: argparse.Namespace, suite_name: str) -> Path:
 
 
 MARKER = ".planopt-report"  # in a report folder: the suite's name, so a rerun may write there
+REPORT_FILES = ("report.md", "report.html", "results.csv", "timing.csv")
 
 
 def check_report_folder(out: Path, suite_name: str, force: bool) -> None:
     """A report folder is new, empty, or this suite's own report; anything else (a user's
     files, another suite's report) is not overwritten without ``--force``."""
-    if not out.is_dir() or force or not any(out.iterdir()):
+    if not out.is_dir() or not any(out.iterdir()):
         return
     marker = out / MARKER
-    if marker.exists() and not marker.is_file():
-        raise InputError(f"{marker} is not a file; remove it", field="--out")
+    for name in (MARKER, *REPORT_FILES):  # --force could not replace these either
+        if (out / name).exists() and not (out / name).is_file():
+            raise InputError(f"{out / name} is not a file; remove it", field="--out")
+    if (out / "runs").exists() and not (out / "runs").is_dir():
+        raise InputError(f"{out / 'runs'} is not a folder (the run cache); remove it",
+                         field="--out")
+    if force:
+        return
     owner = marker.read_text(errors="replace").strip() if marker.is_file() else None
     if owner == suite_name:
         return
@@ -115,7 +122,8 @@ def main(argv: list[str] | None = None) -> int:
                    jobs=args.jobs, address=args.address, started_utc=started_utc,
                    wall_s=time.perf_counter() - started, load_start=load_start)
     blocks = build(suite, run, info, out)
-    atomic_write_bytes(out / "report.md", to_markdown(blocks).encode(errors="backslashreplace"))
+    atomic_write_bytes(out / "report.md",
+                       to_markdown(blocks).encode(errors="backslashreplace"))
     atomic_write_bytes(out / "report.html", to_html(blocks, suite.title, out).encode(
         errors="backslashreplace"))
     if not args.quiet:
