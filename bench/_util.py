@@ -78,14 +78,14 @@ def require_at_most(maximum: float, **flags: float) -> None:
 
 def check_seeds(seeds: int, first_seed: int, jobs: int | None = None) -> None:
     """--seeds 1..MAX_SEEDS, --first-seed >= 0 and --jobs 1..4 per core, before any run."""
-    import os
+    from planopt.budget import max_local_jobs
 
     require_at_least(1, seeds=seeds)
     require_at_most(MAX_SEEDS, seeds=seeds)
     require_at_least(0, first_seed=first_seed)
     if jobs is not None:
         require_at_least(1, jobs=jobs)
-        require_at_most(4 * (os.cpu_count() or 1), jobs=jobs)
+        require_at_most(max_local_jobs(), jobs=jobs)
 
 
 def int_list(text: str, flag: str, low: int, high: int | None = None,

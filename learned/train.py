@@ -234,7 +234,7 @@ def train(config, world, out: Path, resume: bool = False, quiet: bool = False,
             ran += 1
             run.close_period(iterations)
             tracker.advance(config.n_envs, run.note(mean_return))
-            if stop.signal is not None and run.iteration < iterations:
+            if stop.received is not None and run.iteration < iterations:
                 run.save(final=False)
                 print(f"saved {out}/resume.pt after {run.iteration * config.n_envs:,}"
                       f" episodes; --resume continues it", file=sys.stderr)
@@ -245,12 +245,12 @@ def train(config, world, out: Path, resume: bool = False, quiet: bool = False,
 class _Stop:
     """The first Ctrl-C (or SIGTERM) of a training run: seen between iterations."""
 
-    signal: int | None = None
+    received: int | None = None  # the signal's number
 
     def raise_it(self) -> None:
         from planopt.cli import Terminated
 
-        raise Terminated if self.signal == signal.SIGTERM else KeyboardInterrupt
+        raise Terminated if self.received == signal.SIGTERM else KeyboardInterrupt
 
 
 @contextlib.contextmanager
@@ -266,7 +266,7 @@ def _stop_between_iterations():
     before = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
 
     def first(signum, frame):
-        stop.signal = signum
+        stop.received = signum
         for sig, handler in before.items():
             signal.signal(sig, handler)  # a second signal acts as before: at once
         print("\nstopping after this iteration, to save the run (again to stop now)",

@@ -71,6 +71,12 @@ def available_bytes() -> float:
     return min(known) if known else float("inf")
 
 
+def max_local_jobs() -> int:
+    """Parallel processes a command may start on this machine: 4 per core (runs are
+    CPU-bound, and each worker is an interpreter of its own, about 50 MB)."""
+    return 4 * (os.cpu_count() or 1)
+
+
 def max_run_seconds() -> float:
     """The longest estimated run accepted: ``PLANOPT_MAX_RUN_S`` seconds (default 600)."""
     text = os.environ.get(MAX_RUN_ENV)

@@ -192,8 +192,6 @@ def dumps(data: Any) -> str:
 
 
 MAX_NAME = 200  # bytes of an output's file name: the staged name adds about 35 of 255
-
-
 MAX_COMPONENT_BYTES = 255  # a folder or file name, on every common filesystem
 MAX_PATH_BYTES = 4000  # a whole path (Linux refuses 4096)
 

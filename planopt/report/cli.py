@@ -38,10 +38,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def max_jobs(backend: str, address: str | None) -> int:
-    """Parallel runs allowed: on this machine 4 per core (runs are CPU-bound, and each
-    worker is a process of about 50 MB); on a Ray cluster 1,024."""
-    return 1024 if backend == "ray" else 4 * (os.cpu_count() or 1)
+def max_jobs(backend: str) -> int:
+    """Parallel runs allowed: ``planopt.budget.max_local_jobs`` here, 1,024 on Ray."""
+    from planopt.budget import max_local_jobs
+
+    return 1024 if backend == "ray" else max_local_jobs()
 
 
 def _report_folder(args: argparse.Namespace, suite_name: str) -> Path:
@@ -85,7 +86,7 @@ def check_report_folder(out: Path, suite_name: str, force: bool) -> None:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
-    top = max_jobs(args.backend, args.address)
+    top = max_jobs(args.backend)
     if not 1 <= args.jobs <= top:
         raise InputError(f"must be 1 to {top}, got {args.jobs}"
                          + (f" (this machine has {os.cpu_count()} cores; each job is a"

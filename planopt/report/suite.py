@@ -40,6 +40,8 @@ from planopt.solvers import MODELS, check_options, solver_class, solver_names
 THREAD_OPTIONS = ("workers", "num_workers", "threads")
 MAX_SEEDS = 10_000      # seeds of one suite entry
 MAX_RUNS = 20_000       # runs of one suite (the search report has 480)
+
+
 def _distinct(seeds: list[int]) -> list[int]:
     if len(set(seeds)) != len(seeds):  # a seed twice would count its runs twice
         raise ValueError("seeds must be distinct")
