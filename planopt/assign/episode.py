@@ -202,7 +202,9 @@ def _result(scenario: RobotAssignmentScenario, tally: _Tally, priority: np.ndarr
                                       solver_info(scenario.solver.name, MODEL).category,
                                       dict(scenario.solver.options)),
                   seed=scenario.seed,
-                  metrics=AssignmentMetrics.of(tally.per_episode(priority), statuses),
+                  metrics=AssignmentMetrics.of(
+                      tally.per_episode(priority), statuses,
+                      "routing LP bound" if scenario.world.serve == "sequence" else "optimum"),
                   decisions=tuple(decisions),
                   timing=Timing.of(decisions, time.perf_counter() - started), trace=trace)
 

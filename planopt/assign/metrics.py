@@ -21,6 +21,11 @@ LABELS = {
     "collisions": ("collisions (robot pairs in contact)", "{:.1f}"),
     "obstacle_contacts": ("obstacle contacts (robot-obstacle steps)", "{:.1f}"),
 }
+# serving in sequence, a decision's gap is to the routing LP bound and "optimal" needs a proof
+SEQUENCE_LABELS = {
+    "assignment_gap": "gap to the routing LP bound (first decision)",
+    "optimal_assignment_rate": "decisions proven optimal",
+}
 
 
 def ci95(values: np.ndarray) -> float | None:
@@ -55,14 +60,17 @@ class AssignmentMetrics:
     episodes: int
     statuses: dict[str, int]
     per_episode: dict[str, list[float]]
+    gap_to: str = "optimum"  # or "routing LP bound", serving in sequence
 
     @classmethod
-    def of(cls, per_episode: dict[str, np.ndarray], statuses: dict[str, int]):
+    def of(cls, per_episode: dict[str, np.ndarray], statuses: dict[str, int],
+           gap_to: str = "optimum"):
         """From each metric's per-episode values (keys: ``LABELS``)."""
         return cls(**{k: float(np.mean(v)) for k, v in per_episode.items()},
                    ci95={k: ci95(v) for k, v in per_episode.items()},
                    episodes=len(next(iter(per_episode.values()))), statuses=statuses,
-                   per_episode={k: [float(x) for x in v] for k, v in per_episode.items()})
+                   per_episode={k: [float(x) for x in v] for k, v in per_episode.items()},
+                   gap_to=gap_to)
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -70,6 +78,8 @@ class AssignmentMetrics:
     def summary_rows(self) -> list[tuple[str, str]]:
         rows = [("episodes", str(self.episodes))]
         for key, (label, fmt) in LABELS.items():
+            if self.gap_to != "optimum":
+                label = SEQUENCE_LABELS.get(key, label)
             half = self.ci95[key]
             text = fmt.format(getattr(self, key))
             if half is not None:

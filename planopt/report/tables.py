@@ -232,10 +232,14 @@ def _assign_row(solver: str, ok: list[Outcome]) -> tuple[str, ...]:
             _decision_ms(ok))
 
 
-def assign_table(label: str, by_solver: dict[str, list[Outcome]]) -> Table:
+def assign_table(label: str, by_solver: dict[str, list[Outcome]],
+                 in_sequence: bool = False) -> Table:
+    """``in_sequence``: the gaps are to the routing LP bound and "optimal" needs a proof."""
     rows = _solver_rows(by_solver, 12, _assign_row)
+    gap, rate = (("gap to routing LP bound", "proven optimal") if in_sequence
+                 else ("gap to optimum", "optimal rate"))
     return Table(header=("solver", "category", "seeds x episodes", "episode return",
-                         "assignment cost", "gap to optimum", "optimal rate",
+                         "assignment cost", gap, rate,
                          "weighted completion", "makespan", "served", "distance",
                          "machine contacts", "collisions", "obstacle contacts",
                          "decision ms (median / max)"),
@@ -290,7 +294,8 @@ def summary_blocks(scenarios: tuple[str, ...], outcomes: list[Outcome],
         else:
             what = (f"robot_assignment, {spec['episodes']} episodes of"
                     f" {spec['world']['steps']} steps per seed")
-            table = assign_table(label, by_solver)
+            table = assign_table(label, by_solver,
+                                 spec["world"].get("serve") == "sequence")
         blocks += [Heading(3, f"{label}"), Paragraph(what), table]
         for scenario, baseline in baselines:
             if scenario == label:

@@ -149,6 +149,7 @@ def test_the_path_controller_causes_no_contact_on_the_paper_shop_with_clear_star
                    "solver": {"controller": "path"}})
     assert result.metrics.penalties == 0.0
     assert result.metrics.served == 1.0
+    assert result.metrics.gap_to == "optimum"  # served once: the Hungarian optimum
 
 
 def test_serving_in_sequence_serves_every_task_and_reports_makespan():
@@ -159,6 +160,11 @@ def test_serving_in_sequence_serves_every_task_and_reports_makespan():
     metrics = result.metrics
     assert metrics.served == 1.0
     assert 0 < metrics.makespan < 80
+    # the gap is to the routing LP bound, and the summary says so
+    assert metrics.gap_to == "routing LP bound"
+    labels = [label for label, _ in metrics.summary_rows()]
+    assert any(label.startswith("gap to the routing LP bound") for label in labels)
+    assert not any(label.startswith("gap to optimal") for label in labels)
     # every decision is a route per robot covering each waiting machine once
     first = [d for d in result.decisions if d.step == 0]
     for d in first:
