@@ -28,15 +28,16 @@ def run(main: Callable[..., object], *args: object) -> int:
 
 
 def print_table(title: str, header: list[str], rows: list[list[str]]) -> None:
-    from rich.console import Console
     from rich.table import Table
+
+    from planopt.terminal import stdout_console
 
     table = Table(title=title)
     for i, h in enumerate(header):
         table.add_column(h, justify="left" if i == 0 else "right")
     for row in rows:
         table.add_row(*row)
-    Console().print(table)
+    stdout_console().print(table)
 
 
 def mean_pm(values, signed: bool = False) -> str:

@@ -92,8 +92,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 
 def _print_summary(scenario, result, written: list[Path]) -> None:
-    from rich.console import Console
     from rich.table import Table
+
+    from planopt.terminal import stdout_console
 
     table = Table(title=f"{scenario.kind} '{scenario.name}': solver {result.solver.name},"
                   f" seed {result.seed}")
@@ -101,7 +102,7 @@ def _print_summary(scenario, result, written: list[Path]) -> None:
     table.add_column("value", justify="right")
     for label, value in result.summary_rows():
         table.add_row(label, value)
-    console = Console()
+    console = stdout_console()
     console.print(table)
     for target in written:
         console.print(f"wrote {target}")
@@ -147,8 +148,9 @@ def cmd_solvers(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps([info.to_json() for info in infos], indent=2))
         return 0
-    from rich.console import Console
     from rich.table import Table
+
+    from planopt.terminal import stdout_console
 
     table = Table(title="registered solvers (options and types: planopt solvers --json)")
     for column in ("name", "category", "model"):  # what users type is never cut
@@ -156,7 +158,7 @@ def cmd_solvers(args: argparse.Namespace) -> int:
     table.add_column("what it is", overflow="fold")  # a long name wraps, is not cut
     for info in infos:
         table.add_row(info.name, info.category, info.model, info.summary)
-    Console().print(table)
+    stdout_console().print(table)
     return 0
 
 

@@ -116,6 +116,7 @@ def test_planopt_works_where_torch_cannot_be_imported():
 LAYERS = {"planopt.errors": 0, "planopt.scenario": 0, "planopt.solvers": 0,
           "planopt.results": 0, "planopt.stats": 0, "planopt.progress": 0,
           "planopt.budget": 0, "planopt.cpsat": 0, "planopt.animation": 0,
+          "planopt.terminal": 0,
           "planopt.search": 1, "planopt.assign": 1, "planopt.api": 2,
           "planopt.report": 3, "planopt.cli": 4, "planopt.__main__": 4}
 
