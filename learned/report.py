@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from planopt.report.training import read_log
-from planopt.results import save_figure
+from planopt.results import atomic_write_bytes, save_figure
 
 VARIANT_LABELS = {"att-sched": "Att-Sched (paper: eq. 8 loss, argmax)",
                   "maddpg": "MADDPG (paper's baseline)",
@@ -168,7 +168,7 @@ def curves(runs: Path, out: Path) -> dict:
     ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
     save_figure(fig, out / "training_curves.png", dpi=130)
-    (out / "curves_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    _write_json(out / "curves_summary.json", summary)
     return summary
 
 
@@ -252,10 +252,14 @@ def quality(checkpoints: list[str], out: Path, episodes: int, seed: int,
         row["return_vs_hungarian"] = row["episode_return"] / best - 1.0 if best else None
     out.mkdir(parents=True, exist_ok=True)
     name = f"quality_reassign{reassign_every}.json"
-    (out / name).write_text(json.dumps({"episodes": episodes, "scenario_seed": seed,
-                                        "reassign_every": reassign_every, "rows": rows},
-                                       indent=2) + "\n")
+    _write_json(out / name, {"episodes": episodes, "scenario_seed": seed,
+                             "reassign_every": reassign_every, "rows": rows})
     return rows
+
+
+def _write_json(path: Path, data) -> None:
+    """Atomically: an interrupted report keeps the previous file whole."""
+    atomic_write_bytes(path, (json.dumps(data, indent=2) + "\n").encode())
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -278,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(curves(args.runs, args.out), indent=2))
     elif args.what == "full":
         summary = full_schedule(args.log, args.out)
-        (args.out / "full_schedule.json").write_text(json.dumps(summary, indent=2) + "\n")
+        _write_json(args.out / "full_schedule.json", summary)
         print(json.dumps(summary, indent=2))
     else:
         for row in quality(args.checkpoints, args.out, args.episodes, args.seed,

@@ -307,7 +307,10 @@ def main(argv: list[str] | None = None) -> int:
     for stream in (sys.stdout, sys.stderr):  # a name with 'é' on an ASCII terminal: no traceback
         if hasattr(stream, "reconfigure"):
             stream.reconfigure(errors="backslashreplace")
-    parser = build_parser()
+    return exit_code(lambda: _run(build_parser(), argv))
+
+
+def _run(parser: argparse.ArgumentParser, argv: list[str] | None) -> int | None:
     # Verbs that hand their argv on (report, train, bench) take options before any
     # positional too: argparse leaves a leading "--help" or "--jobs 2" out of REMAINDER.
     args, extra = parser.parse_known_args(argv)
@@ -315,14 +318,17 @@ def main(argv: list[str] | None = None) -> int:
         if not hasattr(args, "rest"):
             parser.error(f"unrecognized arguments: {' '.join(extra)}")
         args.rest = extra + list(args.rest)
-    return exit_code(lambda: args.func(args))
+    return args.func(args)
 
 
 def exit_code(call) -> int:
     """Run ``call()`` under the command-line contract: bad input is its ``error:`` lines
     and 2 (no traceback), SIGTERM 143, Ctrl-C 130, else what it returns (None: 0)."""
     try:
-        return int(call() or 0)
+        try:
+            return int(call() or 0)
+        finally:  # buffered output that cannot be written fails here, under the contract,
+            sys.stdout.flush()  # not in the interpreter's flush at exit
     except InputError as exc:
         print(exc.format(), file=sys.stderr)
         return 2
@@ -354,6 +360,10 @@ def _is_stdout_error(exc: OSError) -> bool:
     try:
         sys.stdout.flush()
     except OSError:
+        return True
+    if exc.filename is None and exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+        # planopt's own outputs name their file (results.atomic_write_bytes), so this is a
+        # print() to a full stdout: its buffer is dropped, and the frames hold no stream
         return True
     frames = [frame for frame, _ in traceback.walk_tb(exc.__traceback__)]
     innermost = frames[-1].f_locals if frames else {}

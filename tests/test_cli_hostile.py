@@ -54,9 +54,11 @@ def test_a_full_disk_under_an_output_is_one_line_naming_it(tmp_path, monkeypatch
     assert list(tmp_path.iterdir()) == []  # no partial file left
 
 
-def test_a_full_stdout_is_one_error_line():
+@pytest.mark.parametrize("verb", [["solvers"], ["solvers", "--json"], ["validate", SMALL]])
+def test_a_full_stdout_is_one_error_line(verb):
+    # rich's table, and plain print()s whose failing write leaves no stream in the frames
     with open("/dev/full", "w") as full:
-        done = subprocess.run([*PLANOPT, "solvers"], stdout=full, stderr=subprocess.PIPE,
+        done = subprocess.run([*PLANOPT, *verb], stdout=full, stderr=subprocess.PIPE,
                               timeout=60, text=True)
     assert done.returncode == 1
     assert done.stderr.strip() == ("error: cannot write to standard output: No space left"
