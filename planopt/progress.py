@@ -14,6 +14,7 @@ from rich.progress import (
     TimeElapsedColumn,
     TimeRemainingColumn,
 )
+from rich.table import Column
 
 
 class Tracker:
@@ -38,10 +39,20 @@ def track(total: int, description: str, quiet: bool = False, unit: str = ""
     if quiet:
         yield NULL_TRACKER
         return
-    progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(),
-                        MofNCompleteColumn(), TextColumn(unit), TimeElapsedColumn(),
-                        TextColumn("eta"),
-                        TimeRemainingColumn(), TextColumn("{task.fields[note]}"),
-                        console=Console(stderr=True), transient=False)
+    console = Console(stderr=True)
+    # The count and the times keep their width on a narrow terminal; the bar narrows and
+    # the live note is cut with an ellipsis (rich would squeeze every column to "0:…").
+    fixed = (len(description), 2 * len(str(total)) + 1, len(unit), 7, 3, 7)
+    room = console.width - sum(fixed) - 8  # 8: one space between columns
+    bar = 40 if room >= 100 else max(min(20, room - 10), 4)
+    note_width = max(room - bar, 10)
+    keep = {"table_column": Column(no_wrap=True)}
+    progress = Progress(TextColumn("[bold]{task.description}", **keep),
+                        BarColumn(bar_width=bar, **keep), MofNCompleteColumn(**keep),
+                        TextColumn(unit, **keep), TimeElapsedColumn(**keep),
+                        TextColumn("eta", **keep), TimeRemainingColumn(**keep),
+                        TextColumn("{task.fields[note]}", table_column=Column(
+                            no_wrap=True, overflow="ellipsis", max_width=note_width)),
+                        console=console, transient=False)
     with progress:
         yield Tracker(progress, progress.add_task(description, total=total, note=""))
