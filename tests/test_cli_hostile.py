@@ -26,17 +26,6 @@ def test_a_closed_stdout_is_exit_141_without_a_traceback():
     assert proc.returncode == 141 and "Traceback" not in err, err
 
 
-def test_a_closed_stdout_under_the_rich_summary_is_exit_141_and_keeps_the_outputs(tmp_path):
-    # `planopt solve ... | head -c 0`: rich's own handler would exit 1
-    out = tmp_path / "r.json"
-    proc = subprocess.Popen([*PLANOPT, "solve", SMALL, "--steps", "2", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    proc.stdout.close()
-    err = proc.communicate(timeout=120)[1].decode()
-    assert proc.returncode == 141 and "Traceback" not in err, err
-    assert out.is_file()
-
-
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full")
 def test_a_full_disk_under_an_output_is_one_line_naming_it(tmp_path, monkeypatch, capsys):
     import errno
@@ -135,12 +124,14 @@ def test_size_free_training_checks_its_seed_and_folder_first(tmp_path, capsys):
 
 
 def test_outputs_are_written_before_the_summary_so_a_closed_stdout_loses_none(tmp_path):
+    # and the exit is 141 as for every closed stdout (rich's own handler would exit 1)
     out = tmp_path / "r.json"
     proc = subprocess.Popen([*PLANOPT, "solve", SMALL, "--steps", "2", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     proc.stdout.close()
     err = proc.communicate(timeout=120)[1].decode()
     assert out.is_file() and "Traceback" not in err, err
+    assert proc.returncode == 141
 
 
 @pytest.mark.parametrize(("args", "words"), [
