@@ -75,7 +75,7 @@ def plan_in_sequence(solver, problem: AssignmentProblem) -> Decision:
         return routes_decision(problem, tuple(() for _ in range(problem.n_robots)), "optimal",
                                started, bound=0.0)
     routes = rounds_routes(solver, problem)
-    return routes_decision(problem, routes, "feasible", started)
+    return routes_decision(problem, routes, "heuristic", started)  # rounds: no bound
 
 
 def reference_bound(problem: AssignmentProblem) -> float:

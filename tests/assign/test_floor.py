@@ -194,6 +194,8 @@ def test_milp_routes_equal_brute_force_and_rounds_cover_every_task(seed):
         served = sorted(j for route in decision.plan for j in route)
         assert served == problem.tasks.tolist()
         assert decision.objective >= best - 1e-9
+        # a status claims a bound only with one: rounds of an assignment have none
+        assert (decision.bound is None) == (decision.status == "heuristic"), name
 
 
 def test_current_goals_move_on_along_the_route():
