@@ -53,7 +53,50 @@ def sequential_plan(window, order: Sequence[int], score: ScoreFn,
         except NoFreePath as stuck:
             order.remove(stuck.uav)
             order.insert(0, stuck.uav)
-    raise NoJointPlan(f"step {window.step}: no conflict-free joint plan found")
+    # Rare (crowded small grids): the greedy orders all box a UAV in, yet a plan may exist.
+    plan = _depth_first(window, order, score, coverage)
+    if plan is None:
+        raise NoJointPlan(f"step {window.step}: no conflict-free joint plan found")
+    return plan
+
+
+SEARCH_NODES = 20_000  # paths tried by the depth-first fallback before it gives up
+
+
+def _depth_first(window, order: Sequence[int], score: ScoreFn, coverage
+                 ) -> tuple[int, ...] | None:
+    """A conflict-free plan by depth-first search: the UAVs in ``order``, each trying its
+    free paths best score first; None if none is found within ``SEARCH_NODES`` paths."""
+    tried = 0
+
+    def extend(chosen: list[tuple[int, int]], union: np.ndarray):
+        nonlocal tried
+        if len(chosen) == len(order):
+            return chosen
+        i = order[len(chosen)]
+        tracker = ConflictTracker(window)
+        for j, k in chosen:
+            tracker.add(j, k)
+        free = np.flatnonzero(tracker.free(i))
+        for k in free[np.argsort(-score(i, union)[free], kind="stable")]:
+            tried += 1
+            if tried > SEARCH_NODES:
+                return None
+            cov = coverage[i][k]
+            covered = union.copy()
+            covered[cov[cov >= 0]] = True
+            found = extend([*chosen, (i, int(k))], covered)
+            if found is not None:
+                return found
+        return None
+
+    found = extend([], np.zeros(window.n_cells, dtype=bool))
+    if found is None:
+        return None
+    choice = [0] * window.n_uavs
+    for i, k in found:
+        choice[i] = k
+    return tuple(choice)
 
 
 def marginal_union_value(window, i: int, union: np.ndarray, values: np.ndarray,

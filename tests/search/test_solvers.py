@@ -115,3 +115,23 @@ def test_conflict_tracker_agrees_with_the_plan_check(small_search, uavs):
         swaps += sum(any(c[0] == "swap" for c in f) for f in found)
         assert tracker.free(last).tolist() == [not f for f in found]
     assert swaps > 0 or uavs is CROWDED  # the facing pair must exercise the swap rule
+
+
+def test_a_window_the_greedy_orders_box_in_still_gets_a_plan():
+    # 4 UAVs on a 6 x 6 grid: at step 3 every greedy order leaves one UAV no free path,
+    # yet plans exist (the depth-first fallback finds one; milp's greedy hint crashed)
+    import planopt
+    from planopt.scenario import SCENARIO_DIR
+
+    overrides = {"steps": 4, "world.grid": [6, 6], "world.uavs": {"radar": 2, "optical": 2},
+                 "solver.horizon": 3}
+    runs = {}
+    for name in ("greedy", "sweep", "milp", "enumerate"):
+        scenario = planopt.load(SCENARIO_DIR / "uav_search_small.yaml",
+                                overrides={**overrides, "solver.name": name})
+        runs[name] = run_scenario(scenario)
+        check_trajectory(runs[name].trace["trajectory"], (6, 6))
+        assert len(runs[name].decisions) == 4
+    exact = [d.objective for d in runs["milp"].decisions]
+    assert exact == pytest.approx([d.objective for d in runs["enumerate"].decisions])
+    assert all(d.status == "optimal" for d in runs["milp"].decisions)
