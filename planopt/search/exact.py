@@ -75,11 +75,13 @@ class MilpSolver:
                  relative_gap: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.0,
                  workers: Annotated[int, Field(ge=0, le=64)] = 1, seed: int = 0,
                  hint: str | None = "greedy",
-                 optimality_tol: Annotated[float, Field(ge=0.0, le=1.0)] = 1e-10,
+                 optimality_tol: Annotated[float, Field(ge=0.0, le=1e-6)] = 1e-10,
                  lp_fixing: bool | None = True, log: bool = False):
         """relative_gap: stop once proven this close; workers: CP-SAT workers (0: one per
         CPU, at most 8; 1 is deterministic); hint: the uav_search solver whose plan starts
-        the search (null: any feasible plan); lp_fixing: fix paths the LP bound rules out."""
+        the search (null: any feasible plan); lp_fixing: fix paths the LP bound rules out;
+        optimality_tol: the float slack of a proof, relative, at most 1e-6 ("optimal" claims
+        a proof: stopping early is ``relative_gap``'s, reported "feasible")."""
         if time_limit <= 0:
             raise ValueError(f"time_limit must be > 0 seconds, got {time_limit}")
         if hint is not None:  # checked now, not at the first window

@@ -174,3 +174,11 @@ def test_enumerate_honours_its_time_limit_with_a_valid_bound():
                        " integer"), ({"max_plans": 0}, "greater than or equal to 1")):
         with pytest.raises(InputError, match=f"solver.options.max_plans: Input should be.*{words}"):
             search_solver("enumerate", bad)
+
+
+def test_optimality_tol_is_a_float_slack_not_an_early_stop():
+    # a tolerance of 0.2 labelled plans 0.4 % below the optimum "optimal"; relative_gap is
+    # the early stop, and reports "feasible"
+    with pytest.raises(InputError, match="solver.options.optimality_tol: Input should be less"):
+        search_solver("milp", {"optimality_tol": 0.2})
+    search_solver("milp", {"optimality_tol": 1e-6, "relative_gap": 0.2})
