@@ -75,8 +75,15 @@ class _Relaxation:
         info["paths"] = model.n_paths
         info["contested_cells"] = len(model.cells)
         value = window.evaluate(choice).total
-        return window.decision(choice, "relaxed", started=started, bound=max(bound, value),
+        # Stopped by its clock, the relaxation's point (not its bound's validity) depends on
+        # the machine's speed: say so, as the exact solvers do.
+        status = "time_limit" if self._stopped_by_clock(info) else "relaxed"
+        return window.decision(choice, status, started=started, bound=max(bound, value),
                                info=info)
+
+    def _stopped_by_clock(self, info: dict) -> bool:
+        return (info["solver_status"] in (cp.USER_LIMIT, cp.OPTIMAL_INACCURATE)
+                and (info["solver_s"] or 0.0) >= 0.9 * self.time_limit)
 
     def _relax(self, model: WindowModel) -> tuple[np.ndarray, float, dict]:
         raise NotImplementedError

@@ -182,3 +182,14 @@ def test_optimality_tol_is_a_float_slack_not_an_early_stop():
     with pytest.raises(InputError, match="solver.options.optimality_tol: Input should be less"):
         search_solver("milp", {"optimality_tol": 0.2})
     search_solver("milp", {"optimality_tol": 1e-6, "relative_gap": 0.2})
+
+
+def test_a_relaxation_stopped_by_its_clock_says_so_and_keeps_a_valid_bound(solved):
+    stopped = 0
+    for window, oracle, _ in solved:
+        for name in ("lp", "qp"):
+            d = search_solver(name, time_limit=1e-4).plan(window)
+            assert d.bound >= oracle.objective - 1e-9 * abs(oracle.objective), name
+            assert (d.status == "time_limit") == (d.info["solver_status"] != "optimal"), name
+            stopped += d.status == "time_limit"
+    assert stopped  # 0.1 ms stops them on these windows
