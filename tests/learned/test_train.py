@@ -276,7 +276,7 @@ def test_learned_solver_serves_in_sequence_and_refuses_another_shop(tmp_path):
         "solver: {name: att-sched, reassign_every: 2,"
         f" options: {{checkpoint: {tmp_path}/policy.pt}}}}\n")
     result = planopt.solve(planopt.load(scenario))
-    assert result.decisions and all(d.status == "feasible" for d in result.decisions)
+    assert result.decisions and all(d.status == "heuristic" for d in result.decisions)
     first = result.decisions[0]
     # every waiting task is on exactly one route, the 3 tasks over the 2 robots' routes
     assert sorted(j for route in first.plan for j in route) == sorted(
