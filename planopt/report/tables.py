@@ -189,9 +189,16 @@ def search_table(label: str, by_solver: dict[str, list[Outcome]]) -> Table:
                          " captured targets")
 
 
+# what a paired table compares, per model: (metric, column title)
+PAIRED_METRICS = {
+    "uav_search": (("targets_captured", "captured"), ("false_alarms", "false alarms")),
+    "robot_assignment": (("episode_return", "return"), ("service_time", "weighted completion"),
+                         ("penalties", "machine contacts"), ("collisions", "collisions")),
+}
+
+
 def paired_table(label: str, by_solver: dict[str, list[Outcome]], baseline: str,
-                 metrics=(("targets_captured", "captured"), ("false_alarms", "false alarms"))
-                 ) -> Table:
+                 metrics=PAIRED_METRICS["uav_search"]) -> Table:
     """Each solver minus ``baseline`` on the seeds both ran: mean ± 95 % CI of the paired
     differences (a CI that excludes 0 is a difference the seeds support)."""
     def by_seed(group, name):
@@ -299,5 +306,6 @@ def summary_blocks(scenarios: tuple[str, ...], outcomes: list[Outcome],
         blocks += [Heading(3, f"{label}"), Paragraph(what), table]
         for scenario, baseline in baselines:
             if scenario == label:
-                blocks.append(paired_table(label, by_solver, baseline))
+                blocks.append(paired_table(label, by_solver, baseline,
+                                           PAIRED_METRICS[first.spec.kind]))
     return blocks

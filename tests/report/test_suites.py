@@ -240,6 +240,21 @@ def test_solver_overrides_and_paired_table(tmp_path):
     assert "| confirm | 2 |" in md
 
 
+def test_a_job_shop_baseline_pairs_return_and_contacts(tmp_path):
+    # the paired table read the search metrics and crashed after every run had finished
+    suite = write_suite(tmp_path, {
+        "name": "shop-pair", "seeds": 2, "solvers": {"robot_assignment": ["hungarian",
+                                                                          "nearest"]},
+        "scenarios": [{"scenario": "jobshop", "overrides": {"episodes": 2, "world.steps": 5},
+                       "baseline": "hungarian"}]})
+    out = tmp_path / "out"
+    assert main(["report", str(suite), "--out", str(out), "--quiet"]) == 0
+    md = (out / "report.md").read_text()
+    assert "paired differences against hungarian" in md
+    assert "return − hungarian" in md and "machine contacts − hungarian" in md
+    assert "| nearest | 2 |" in md
+
+
 def test_training_globs_are_relative_and_bounded(tmp_path, monkeypatch):
     import planopt.report.suite as suite_module
     from planopt.errors import InputError
