@@ -79,12 +79,17 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raise (exc if exc.source else exc.with_source(_source(args.scenario))) from None
     for flag, target in targets.items():  # the outputs first: a closed stdout loses none
         staged = staged_path(target)
-        if flag == "--out":
-            write_result(result, staged)
-        elif flag == "--plot":
-            api.plot(result, staged)
-        else:
-            api.animate(result, staged, fps=args.fps)
+        try:
+            if flag == "--out":
+                write_result(result, staged)
+            elif flag == "--plot":
+                api.plot(result, staged)
+            else:
+                api.animate(result, staged, fps=args.fps)
+        except OSError as exc:  # a full disk: name the output the user asked for
+            if exc.filename != str(staged):
+                raise
+            raise OSError(exc.errno, exc.strerror, str(target)) from exc
         publish(staged, target, args.force, flag)
     if not args.quiet:
         _print_summary(scenario, result, list(targets.values()))

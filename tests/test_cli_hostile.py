@@ -39,7 +39,8 @@ def test_a_full_disk_under_an_output_is_one_line_naming_it(tmp_path, monkeypatch
     assert main(["solve", SMALL, "--quiet", "--steps", "1", "--out",
                  str(tmp_path / "r.json")]) == 1
     err = capsys.readouterr().err
-    assert err.startswith(f"error: cannot write {tmp_path}/") and "No space left" in err
+    # the output asked for, not its hidden staged name
+    assert err == f"error: cannot write {tmp_path / 'r.json'}: No space left on device\n"
     assert list(tmp_path.iterdir()) == []  # no partial file left
 
 
