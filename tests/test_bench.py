@@ -25,6 +25,7 @@ BENCH = Path(__file__).resolve().parents[1] / "bench"
      "0.2", "--exact-limit", "0.5", "--tiny", "1"],
     ["floor.py", "--repeats", "1", "--episodes", "2", "--seeds", "0"],
     ["train.py", "--iterations", "1"],
+    ["search.py", "--repeats", "1"],
 ], ids=lambda a: a[0])
 def test_benchmark_runs(args):
     done = subprocess.run([sys.executable, str(BENCH / args[0]), *args[1:]],
