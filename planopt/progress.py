@@ -43,8 +43,8 @@ def track(total: int, description: str, quiet: bool = False, unit: str = ""
     # The count and the times keep their width on a narrow terminal; the bar narrows and
     # the live note is cut with an ellipsis (rich would squeeze every column to "0:…").
     fixed = (len(description), 2 * len(str(total)) + 1, len(unit), 7, 3, 7)
-    room = console.width - sum(fixed) - 8  # 8: one space between columns
-    bar = 40 if room >= 100 else max(min(20, room - 10), 4)
+    room = console.width - sum(fixed) - 7  # one space between the eight columns
+    bar = 40 if room >= 100 else max(min(20, room - 40), 2)  # the note's figures come first
     note_width = max(room - bar, 10)
     keep = {"table_column": Column(no_wrap=True)}
     progress = Progress(TextColumn("[bold]{task.description}", **keep),
