@@ -86,8 +86,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
                 api.plot(result, staged)
             else:
                 api.animate(result, staged, fps=args.fps)
-        except OSError as exc:  # a full disk: name the output the user asked for
-            if exc.filename != str(staged):
+        except OSError as exc:  # a full disk: name the output the user asked for (PIL's
+            if exc.filename not in (None, str(staged)):  # GIF writer names no file)
                 raise
             raise OSError(exc.errno, exc.strerror, str(target)) from exc
         publish(staged, target, args.force, flag)
@@ -330,10 +330,10 @@ def exit_code(call) -> int:
     """Run ``call()`` under the command-line contract: bad input is its ``error:`` lines
     and 2 (no traceback), SIGTERM 143, Ctrl-C 130, else what it returns (None: 0)."""
     try:
-        try:
-            return int(call() or 0)
-        finally:  # buffered output that cannot be written fails here, under the contract,
-            sys.stdout.flush()  # not in the interpreter's flush at exit
+        code = int(call() or 0)
+        if sys.stdout is not None:  # None: started with stdout closed (`>&-`)
+            sys.stdout.flush()  # buffered output that cannot be written fails here, under
+        return code  # the contract, not in the interpreter's flush at exit
     except InputError as exc:
         print(exc.format(), file=sys.stderr)
         return 2
@@ -351,7 +351,8 @@ def exit_code(call) -> int:
             _silence_stdout()
             print(f"error: cannot write to standard output: {exc.strerror}", file=sys.stderr)
             return 1
-        if exc.filename and exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO):
+        if exc.filename and exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS,
+                                          errno.EIO):
             # the machine's trouble, not planopt's: one line, the file and the reason
             print(f"error: cannot write {exc.filename}: {exc.strerror}", file=sys.stderr)
             return 1
@@ -362,6 +363,8 @@ def _is_stdout_error(exc: OSError) -> bool:
     """Whether ``exc`` came from writing to standard output (``> /dev/full``), not from an
     output file on a full disk: stdout fails again, or the failing write was rich's
     console on stdout (which drops its buffer, so stdout then flushes)."""
+    if sys.stdout is None:  # started with stdout closed: nothing was written to it
+        return False
     try:
         sys.stdout.flush()
     except OSError:

@@ -30,6 +30,23 @@ class Tracker:
 
 
 NULL_TRACKER = Tracker(None, None)
+MAX_TITLE = 40  # a longer description is cut with an ellipsis
+TIME = 7  # "0:00:00"; a run of 10 h or more takes one more, squeezed from the note
+
+
+def _layout(width: int, description: str, total: int, unit: str) -> tuple[int, int, int]:
+    """(description width; bar width, 0 for no bar and no "eta" label; the live note's
+    width) for a terminal ``width`` columns wide. Why: rich squeezes every column of a line
+    too long for the terminal ("12… episod… 0:…"); here the count and the times keep their
+    width, and the bar, the note, then the description give way."""
+    rest = 2 * len(str(total)) + 1 + len(unit) + 2 * TIME + 5  # six columns, 5 spaces
+    title = min(len(description), MAX_TITLE, max(width - rest - 10, 8))
+    room = width - rest - title
+    if room < 10 + 8:  # a note of 10, the "eta" label and a bar of 2, with their spaces
+        return title, 0, max(room, 1)
+    room -= 5
+    bar = 40 if room >= 100 else max(min(20, room - 40), 2)  # the note's figures come first
+    return title, bar, room - bar
 
 
 @contextmanager
@@ -40,19 +57,18 @@ def track(total: int, description: str, quiet: bool = False, unit: str = ""
         yield NULL_TRACKER
         return
     console = Console(stderr=True)
-    # The count and the times keep their width on a narrow terminal; the bar narrows and
-    # the live note is cut with an ellipsis (rich would squeeze every column to "0:…").
-    fixed = (len(description), 2 * len(str(total)) + 1, len(unit), 7, 3, 7)
-    room = console.width - sum(fixed) - 7  # one space between the eight columns
-    bar = 40 if room >= 100 else max(min(20, room - 40), 2)  # the note's figures come first
-    note_width = max(room - bar, 10)
+    title, bar, note_width = _layout(console.width, description, total, unit)
     keep = {"table_column": Column(no_wrap=True)}
-    progress = Progress(TextColumn("[bold]{task.description}", **keep),
-                        BarColumn(bar_width=bar, **keep), MofNCompleteColumn(**keep),
-                        TextColumn(unit, **keep), TimeElapsedColumn(**keep),
-                        TextColumn("eta", **keep), TimeRemainingColumn(**keep),
-                        TextColumn("{task.fields[note]}", table_column=Column(
-                            no_wrap=True, overflow="ellipsis", max_width=note_width)),
-                        console=console, transient=False)
+    columns = [TextColumn("[bold]{task.description}", table_column=Column(
+                   no_wrap=True, overflow="ellipsis", max_width=title))]
+    if bar:
+        columns.append(BarColumn(bar_width=bar, **keep))
+    columns += [MofNCompleteColumn(**keep), TextColumn(unit, **keep),
+                TimeElapsedColumn(**keep)]
+    if bar:
+        columns.append(TextColumn("eta", **keep))
+    columns += [TimeRemainingColumn(**keep), TextColumn("{task.fields[note]}", table_column=Column(
+        no_wrap=True, overflow="ellipsis", max_width=note_width))]
+    progress = Progress(*columns, console=console, transient=False)
     with progress:
         yield Tracker(progress, progress.add_task(description, total=total, note=""))

@@ -2,11 +2,11 @@
 undecodable arguments, bad environment values, conflicting flags, over-long paths."""
 
 import os
+import shlex
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
@@ -26,22 +26,49 @@ def test_a_closed_stdout_is_exit_141_without_a_traceback():
     assert proc.returncode == 141 and "Traceback" not in err, err
 
 
-@pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full")
-def test_a_full_disk_under_an_output_is_one_line_naming_it(tmp_path, monkeypatch, capsys):
+@pytest.mark.parametrize("code", ["ENOSPC", "EFBIG"])
+def test_a_full_disk_under_an_output_is_one_line_naming_it(code, tmp_path, monkeypatch,
+                                                           capsys):
     import errno
 
     import planopt.results as results
 
     def full(handle, data):
-        raise OSError(errno.ENOSPC, "No space left on device")
+        raise OSError(getattr(errno, code), os.strerror(getattr(errno, code)))
 
     monkeypatch.setattr(results, "_write_all", full)
     assert main(["solve", SMALL, "--quiet", "--steps", "1", "--out",
                  str(tmp_path / "r.json")]) == 1
     err = capsys.readouterr().err
     # the output asked for, not its hidden staged name
-    assert err == f"error: cannot write {tmp_path / 'r.json'}: No space left on device\n"
+    assert err == (f"error: cannot write {tmp_path / 'r.json'}:"
+                   f" {os.strerror(getattr(errno, code))}\n")
     assert list(tmp_path.iterdir()) == []  # no partial file left
+
+
+def test_a_full_disk_under_a_writer_that_names_no_file_names_the_output(tmp_path,
+                                                                       monkeypatch, capsys):
+    # PIL's GIF writer raises ENOSPC without a file name; it is not stdout's error
+    import errno
+
+    import planopt.api as api
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(api, "animate", full)
+    gif = tmp_path / "a.gif"
+    assert main(["solve", SMALL, "--quiet", "--steps", "1", "--animate", str(gif)]) == 1
+    assert capsys.readouterr().err == f"error: cannot write {gif}: No space left on device\n"
+
+
+def test_a_run_started_with_stdout_closed_still_succeeds(tmp_path):
+    out = tmp_path / "r.json"
+    done = subprocess.run(shlex.join([*PLANOPT, "solve", SMALL, "--quiet", "--steps", "1",
+                                      "--out", str(out)]) + " >&-",
+                          shell=True, stderr=subprocess.PIPE, text=True, timeout=120)
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
+    assert out.is_file()
 
 
 @pytest.mark.parametrize("verb", [["solvers"], ["solvers", "--json"], ["validate", SMALL]])

@@ -119,7 +119,8 @@ def test_conflict_tracker_agrees_with_the_plan_check(small_search, uavs):
 
 def test_a_window_the_greedy_orders_box_in_still_gets_a_plan():
     # 4 UAVs on a 6 x 6 grid: at step 3 every greedy order leaves one UAV no free path,
-    # yet plans exist (the depth-first fallback finds one; milp's greedy hint crashed)
+    # yet plans exist (the depth-first fallback finds one; greedy and milp through its
+    # greedy hint crashed; sweep, another order, did not)
     import planopt
     from planopt.scenario import SCENARIO_DIR
 
