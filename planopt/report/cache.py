@@ -1,8 +1,9 @@
 """Run keys and the per-run files under ``OUT/runs/``.
 
 A run's key hashes its validated scenario (solver, options and seed included), the planopt
-version, the result schema, and the bytes of any file an option names (a checkpoint), so a
-changed input is a new run. A finished run is two files written atomically:
+version, the result schema, the source of planopt's packages, and the bytes of any file an
+option names (a checkpoint), so a changed input or changed code is a new run. A finished
+run is two files written atomically:
 ``KEY.trace.json.gz`` (plot data) first, then ``KEY.json`` (the planopt.result/3 record);
 the JSON's presence marks it done.
 """
@@ -10,6 +11,7 @@ the JSON's presence marks it done.
 from __future__ import annotations
 
 import contextlib
+import functools
 import gzip
 import hashlib
 import json
@@ -39,11 +41,29 @@ def _file_digests(options: dict[str, Any]) -> dict[str, str]:
 
 
 def run_key(scenario: dict[str, Any]) -> str:
-    """16 hex digits identifying a run (scenario incl. solver and seed, version, files)."""
+    """16 hex digits identifying a run (scenario incl. solver and seed, version, code,
+    files)."""
     payload = {"planopt_version": __version__, "schema": SCHEMA, "scenario": scenario,
+               "code": code_digest(),
                "files": _file_digests(scenario.get("solver", {}).get("options") or {})}
     text = json.dumps(payload, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+SOURCE_ROOT = Path(__file__).resolve().parents[2]  # the folder holding the planopt package
+
+
+@functools.cache
+def code_digest(root: Path = SOURCE_ROOT) -> str:
+    """16 hex digits over the source of planopt's packages under ``root`` (``planopt``,
+    ``baselines``, ``learned``): a record made by other code is not read back, even where
+    the version string is the same (the earlier key missed code changes unless ``--fresh``)."""
+    digest = hashlib.sha256()
+    for package in ("planopt", "baselines", "learned"):
+        for path in sorted((root / package).rglob("*.py")):
+            digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+            digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def encode_trace(value: Any) -> Any:

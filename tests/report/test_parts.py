@@ -33,6 +33,25 @@ def test_run_key_follows_the_bytes_of_files_options_name(tmp_path):
     assert run_key(scenario) != first
 
 
+def test_run_key_follows_the_code_a_record_was_made_by(tmp_path, monkeypatch):
+    # a record of other code is a new run, where the version string stayed the same
+    import planopt.report.cache as cache
+
+    for package in ("planopt", "learned"):
+        (tmp_path / package).mkdir()
+        (tmp_path / package / "a.py").write_text("x = 1\n")
+    before = cache.code_digest(tmp_path)
+    assert cache.code_digest.__wrapped__(tmp_path) == before  # the same tree, the same digest
+    (tmp_path / "learned" / "a.py").write_text("x = 2\n")
+    assert cache.code_digest.__wrapped__(tmp_path) != before
+    (tmp_path / "README.md").write_text("docs are not code\n")
+    (tmp_path / "learned" / "a.py").write_text("x = 1\n")
+    assert cache.code_digest.__wrapped__(tmp_path) == before
+    key = run_key(_scenario())
+    monkeypatch.setattr(cache, "code_digest", lambda: "another tree")
+    assert run_key(_scenario()) != key
+
+
 def test_trace_round_trip_keeps_arrays_and_types(tmp_path):
     trace = {"trajectory": np.arange(12).reshape(3, 2, 2), "alive": np.array([True, False]),
              "p": np.linspace(0, 1, 4).reshape(2, 2), "empty": np.zeros((0, 2)),
