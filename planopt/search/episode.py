@@ -88,8 +88,12 @@ def _decide(solver: Solver, window: Window, world: World, category: str,
     try:
         decision = plan_step(solver, window, world, category)
     except NoJointPlan as exc:
-        if world.t > 0:
-            raise
+        if world.t > 0:  # a grid too crowded for the team: its own moves box it in
+            raise InputError(
+                f"at step {world.t} the {window.n_uavs} UAVs ({solver.name}) boxed each other"
+                f" in: no conflict-free plan for the next {scenario.solver.horizon} steps"
+                f" ({exc}); use a larger grid, fewer UAVs or a shorter horizon",
+                field="world.uavs") from None
         # At the start it is the scenario's doing: starts too close for H steps.
         raise InputError(f"the UAVs' starts and headings leave no conflict-free plan for"
                          f" the first {scenario.solver.horizon} steps ({exc}); space the"

@@ -136,3 +136,19 @@ def test_a_window_the_greedy_orders_box_in_still_gets_a_plan():
     exact = [d.objective for d in runs["milp"].decisions]
     assert exact == pytest.approx([d.objective for d in runs["enumerate"].decisions])
     assert all(d.status == "optimal" for d in runs["milp"].decisions)
+
+
+def test_a_team_that_boxes_itself_in_is_a_clear_error_naming_the_field():
+    # 4 UAVs on a 5 x 5 grid: by step 3 no conflict-free plan exists at all (enumerate
+    # agrees); it was a NoJointPlan traceback
+    import planopt
+    from planopt.errors import InputError
+    from planopt.scenario import SCENARIO_DIR
+
+    scenario = planopt.load(SCENARIO_DIR / "uav_search_small.yaml", overrides={
+        "steps": 4, "world.grid": [5, 5], "world.uavs": {"radar": 2, "optical": 2},
+        "solver.horizon": 3})
+    with pytest.raises(InputError, match="at step 3 the 4 UAVs .greedy. boxed each other in"
+                                         ".*larger grid") as caught:
+        run_scenario(scenario)
+    assert caught.value.problems[0][0] == "world.uavs"
