@@ -333,7 +333,7 @@ def build_config(algorithm: str, args: argparse.Namespace):
     """Config from defaults < --config file < --set < --seed/--episodes."""
     from learned.attsched import Config
     from planopt.errors import InputError
-    from planopt.scenario import parse_set_pairs, read_yaml
+    from planopt.scenario import parse_set_pairs, read_yaml, with_flags
 
     data: dict[str, Any] = {}
     origin: dict[str, str] = {}  # where each key came from, for the error's field
@@ -345,16 +345,12 @@ def build_config(algorithm: str, args: argparse.Namespace):
         if not isinstance(loaded, dict):
             raise InputError("must hold a mapping of Config fields", source=args.config)
         data.update(loaded)
-    for key, value in parse_set_pairs(args.set).items():
-        data[key], origin[key] = value, f"--set {key}"
-    for flag, key in (("--seed", "seed"), ("--episodes", "episodes")):
-        value = getattr(args, key)
-        if value is None:
-            continue
-        if origin.get(key, "").startswith("--set") and data[key] != value:
-            raise InputError(f"{flag} {value} and --set {key}={data[key]} disagree; give one",
-                             field=flag)
-        data[key], origin[key] = value, flag
+    pairs = parse_set_pairs(args.set)
+    flags = {"--seed": ("seed", args.seed), "--episodes": ("episodes", args.episodes)}
+    data.update(with_flags(pairs, flags))
+    origin.update({key: f"--set {key}" for key in pairs})
+    origin.update({flag_key: flag for flag, (flag_key, value) in flags.items()
+                   if value is not None})
     if data.get("algorithm", algorithm) != algorithm:
         raise InputError(f"config says algorithm {data['algorithm']!r}, command says"
                          f" {algorithm!r}", field="algorithm")

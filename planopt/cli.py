@@ -28,23 +28,15 @@ def _overrides(args: argparse.Namespace):
     """CLI flags override the file; ``--steps`` means each model's own episode length."""
 
     from planopt.api import steps_field
-    from planopt.scenario import parse_set_pairs
+    from planopt.scenario import parse_set_pairs, with_flags
 
     pairs = parse_set_pairs(getattr(args, "set", None) or [])
 
     def for_kind(kind: str) -> dict:
-        out = dict(pairs)
-        flags = {"--solver": ("solver.name", args.solver), "--seed": ("seed", args.seed),
-                 "--time-limit": ("solver.time_limit", args.time_limit),
-                 "--steps": (steps_field(kind), args.steps)}
-        for flag, (key, value) in flags.items():
-            if value is None or key is None:
-                continue
-            if key in pairs and pairs[key] != value:  # which one is meant is not clear
-                raise InputError(f"{flag} {value} and --set {key}={pairs[key]} disagree;"
-                                 " give one", field=flag)
-            out[key] = value
-        return out
+        return with_flags(pairs, {"--solver": ("solver.name", args.solver),
+                                  "--seed": ("seed", args.seed),
+                                  "--time-limit": ("solver.time_limit", args.time_limit),
+                                  "--steps": (steps_field(kind), args.steps)})
 
     return for_kind
 

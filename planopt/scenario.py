@@ -604,6 +604,22 @@ def _set_dotted(raw: dict, dotted: str, value: Any) -> None:
     node[keys[-1]] = value
 
 
+def with_flags(pairs: dict[str, Any], flags: dict[str, tuple[str | None, Any]]
+               ) -> dict[str, Any]:
+    """``pairs`` (from ``parse_set_pairs``) with each flag's value under its key; flags
+    given as ``{"--seed": ("seed", value)}``, a None value or key skipped. A flag and a
+    ``--set`` of the same key that disagree are an error (which one is meant is not clear)."""
+    out = dict(pairs)
+    for flag, (key, value) in flags.items():
+        if value is None or key is None:
+            continue
+        if key in pairs and pairs[key] != value:
+            raise InputError(f"{flag} {value} and --set {key}={pairs[key]} disagree; give one",
+                             field=flag)
+        out[key] = value
+    return out
+
+
 def parse_set_pairs(items: list[str], flag: str = "--set") -> dict[str, Any]:
     """``--set KEY=VALUE`` flags as dotted overrides, each VALUE read as YAML (so ``5``,
     ``paper``, ``[1, 2]`` are a number, a word, a list); errors name ``flag``."""
