@@ -115,7 +115,10 @@ def main(argv: list[str] | None = None) -> None:
                         help="timed iterations of 500 episodes each (default 4)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     args = parser.parse_args(argv)
+    from learned.mkl_kernels import use_isa_kernels
     from planopt.errors import InputError
+
+    kernels = use_isa_kernels()  # before torch: ours and BenchMARL's run on the same kernels
 
     for flag, value in (("--iterations", args.iterations), ("--threads", args.threads)):
         if value < 1:
@@ -133,6 +136,7 @@ def main(argv: list[str] | None = None) -> None:
     print_table(f"training throughput, {args.threads} torch thread(s)",
                 ["run", "env steps", "updates", "wall s", "env steps / s", "ms / update",
                  "Table-1 schedule, s"], rows)
+    print(f"oneMKL kernels: {kernels}")
     if theirs is None:
         print("BenchMARL is not installed, so it was not measured: scripts/setup.sh --bench")
     else:

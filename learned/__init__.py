@@ -8,7 +8,11 @@ EXTRA = "pip install 'planopt[learned]' (./scripts/setup.sh installs it)"
 
 
 def require_torch(field: str):
-    """The torch module, or an InputError naming the extra to install."""
+    """The torch module, or an InputError naming the extra to install. On an AMD CPU,
+    oneMKL is first set to pick its kernels by instruction set (``learned.mkl_kernels``)."""
+    from learned.mkl_kernels import use_isa_kernels
+
+    use_isa_kernels()
     try:
         import torch
     except ImportError:

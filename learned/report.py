@@ -219,7 +219,9 @@ def hungarian_reference(episodes: int = 200, seed: int = 1_000_003) -> float:
 def quality(checkpoints: list[str], out: Path, episodes: int, seed: int,
             reassign_every: int) -> list[dict]:
     """Each checkpoint (and decoding) through ``planopt.solve``."""
-    import torch
+    from learned import require_torch
+
+    torch = require_torch("quality")
 
     import planopt
 

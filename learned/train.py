@@ -8,7 +8,8 @@ One run writes into ``--out DIR``:
 - ``policy.pt``: the small checkpoint a solver loads (``checkpoint:`` option);
 - ``resume.pt``: everything ``--resume`` needs to continue exactly (networks, targets,
   optimisers, replay buffer, random generator, log rows);
-- ``config.json``: the hyperparameters, the world and the command.
+- ``config.json``: the hyperparameters, the world, the command and oneMKL's kernels
+  (``learned.mkl_kernels``).
 
 All files are written atomically (temporary file + rename), so an interrupted run leaves
 the last complete checkpoint. Training proceeds in iterations of ``n_envs`` parallel
@@ -110,6 +111,7 @@ class _Run:
         import torch
 
         from learned.attsched import Dims, Learner, UpdateStats
+        from learned.mkl_kernels import use_isa_kernels
         from planopt.assign.env import JobShopEnv
 
         torch.set_num_threads(config.threads)
@@ -138,7 +140,8 @@ class _Run:
         self.train_returns: list[float] = list(state["train_returns"])
         self.meta = {"format": FORMAT, "algorithm": config.algorithm,
                      "config": config.to_dict(), "dims": dims.__dict__,
-                     "world": world.model_dump(mode="json"), "command": command}
+                     "world": world.model_dump(mode="json"), "command": command,
+                     "mkl_kernels": use_isa_kernels()}
         self.started, self.cpu_started = time.perf_counter(), time.process_time()
 
     def wall(self) -> float:
@@ -426,6 +429,17 @@ def _saved_run(out: Path):
                          field="--resume") from None
 
 
+def _warn_if_other_kernels(saved: str | None, out: Path) -> None:
+    """A resumed run equals an uninterrupted one only on the same oneMKL kernels."""
+    from learned.mkl_kernels import use_isa_kernels
+
+    now = use_isa_kernels()
+    if saved is not None and saved.split()[0] != now.split()[0]:
+        print(f"warning: the run in {out} was trained on oneMKL kernels '{saved}', this"
+              f" process has '{now}'; the continuation will differ from an uninterrupted"
+              " run in float rounding", file=sys.stderr)
+
+
 RUN_FILES = ("resume.pt", "policy.pt", "log.csv", "config.json")
 LOCK = ".planopt-train.lock"
 
@@ -507,7 +521,9 @@ def main(algorithm: str, argv: list[str]) -> int:
                              f" planopt train {config.algorithm}", field="--resume")
         if args.seed is not None and args.seed != config.seed:
             raise InputError(f"the run in {out} has seed {config.seed}", field="--seed")
-        command = json.loads((out / "config.json").read_text()).get("command", command)
+        meta = json.loads((out / "config.json").read_text())
+        command = meta.get("command", command)
+        _warn_if_other_kernels(meta.get("mkl_kernels"), out)
     else:
         _refuse_a_run_there(out, args.force)
     from planopt import budget

@@ -21,6 +21,13 @@ fi
 # test); where Ray cannot be installed, without it: that test then skips.
 "${PIP[@]}" install -e ".[learned,test,ray]" \
   || { echo "setup.sh: installing without Ray" >&2; "${PIP[@]}" install -e ".[learned,test]"; }
+# torch's oneMKL runs generic kernels on AMD CPUs; learned/native/mkl_cpu.c, loaded before
+# torch by learned.mkl_kernels, makes it pick them by instruction set (training 1.3x on the
+# project's AMD machine). Without a C compiler training runs on the generic kernels.
+if command -v cc >/dev/null 2>&1; then
+  cc -shared -fPIC -O2 -o .venv/lib/libplanopt_mkl_cpu.so learned/native/mkl_cpu.c \
+    || echo "setup.sh: learned/native/mkl_cpu.c not built; training uses oneMKL's generic kernels" >&2
+fi
 if [ "${1:-}" = "--bench" ]; then
   "${PIP[@]}" install -e ".[learned,test,bench]"
   # BenchMARL without its dependencies: its torchvision requirement (video logging, which the

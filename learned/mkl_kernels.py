@@ -1,0 +1,73 @@
+"""oneMKL's kernels on AMD CPUs: chosen by instruction set, not by vendor.
+
+torch's CPU build runs its matrix products on oneMKL, which picks a code path only after
+asking whether the CPU is Intel's; on an AMD CPU it runs generic kernels. On this
+project's 2-core AMD EPYC machine (AVX-512) a 1,024 x 1,024 float32 matmul runs at
+82-92 GFLOP/s so, and at 181-195 GFLOP/s with the kernels of its instruction set; a whole
+``planopt train att-sched --set threads=2`` took 133 s against 174 s (README: "Training
+time"). ``scripts/setup.sh`` compiles the one-function library ``native/mkl_cpu.c`` that
+answers that question with yes; this module loads it into the process's global symbol
+scope before torch is imported, so oneMKL's lookup of the function finds it first.
+
+Nothing is loaded on other vendors, where torch is already imported (the kernels must not
+depend on what ran first), or with ``PLANOPT_MKL_VENDOR=keep`` in the environment. A run
+is reproducible at one setting: the kernels block their sums differently.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import platform
+import sys
+from pathlib import Path
+
+LIBRARY = "libplanopt_mkl_cpu.so"
+"""The compiled ``native/mkl_cpu.c``, in the environment's ``lib`` folder (setup.sh)."""
+
+_status: str | None = None
+
+
+def library_path() -> Path:
+    return Path(sys.prefix) / "lib" / LIBRARY
+
+
+def cpu_vendor() -> str:
+    """The ``vendor_id`` of /proc/cpuinfo ("AuthenticAMD", "GenuineIntel"), or ""."""
+    try:
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as info:
+            for line in info:
+                if line.startswith("vendor_id"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return ""
+
+
+def use_isa_kernels() -> str:
+    """Load the library where it applies (once per process); returns what was done, for
+    config.json: ``isa (loaded ...)`` or ``vendor default (why)``."""
+    global _status
+    if _status is None:
+        _status = _decide()
+    return _status
+
+
+def _decide() -> str:
+    if os.environ.get("PLANOPT_MKL_VENDOR") == "keep":
+        return "vendor default (PLANOPT_MKL_VENDOR=keep)"
+    if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):
+        return "vendor default (not Linux on x86-64)"
+    vendor = cpu_vendor()
+    if vendor != "AuthenticAMD":
+        return f"vendor default ({vendor or 'unknown'} CPU)"
+    if "torch" in sys.modules:
+        return "vendor default (torch was imported first)"
+    path = library_path()
+    if not path.is_file():
+        return f"vendor default ({path} not built: scripts/setup.sh builds it with cc)"
+    try:
+        ctypes.CDLL(str(path), mode=ctypes.RTLD_GLOBAL)
+    except OSError as exc:
+        return f"vendor default ({path} does not load: {exc})"
+    return f"isa (loaded {path.name} on an AMD CPU)"
