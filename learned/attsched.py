@@ -314,7 +314,16 @@ class AttentionScheduler(nn.Module):
 
     def forward(self, robots: torch.Tensor, tasks: torch.Tensor) -> torch.Tensor:
         """δ (B, n, M): each robot's attention over the tasks, rows sum to 1 (eq. 6)."""
-        return torch.softmax(self.logits(robots, tasks), dim=-1)
+        return softmax_small(self.logits(robots, tasks))
+
+
+def softmax_small(logits: torch.Tensor) -> torch.Tensor:
+    """Softmax over the last axis of (B, n, M), computed along axis 1 of the transpose.
+
+    Why: torch's CPU kernel for a last axis of a few entries runs row by row, 184 µs for
+    (1024, 3, 3); along another axis it vectorises over the rows, 62 µs, and its backward
+    pass is faster too. The same function to float rounding."""
+    return torch.softmax(logits.transpose(1, 2), dim=1).transpose(1, 2)
 
 
 def p_sch(delta: torch.Tensor) -> torch.Tensor:
@@ -592,9 +601,7 @@ class Learner:
 
     def update(self, stats: UpdateStats) -> None:
         """One gradient step of every critic, every actor, the scheduler, and the targets."""
-        batch = self.buffer.sample(self.config.batch_size, self.gen)
-        if self.scheduler is not None:  # the critic, actor and scheduler steps all read it
-            batch["split"] = self.split(batch["obs"])
+        batch = self.sample_batch()
         critic_loss = self._critic_step(batch)
         actor_loss = self._actor_step(batch)
         if self.scheduler is not None:
@@ -607,6 +614,17 @@ class Learner:
         stats.critic_loss += critic_loss
         stats.actor_loss += actor_loss
         stats.updates += 1
+
+    def sample_batch(self) -> dict[str, torch.Tensor]:
+        """A replay batch with, for att-sched, the scheduler's inputs (``split``) and its
+        logits on them (with their graph)."""
+        batch = self.buffer.sample(self.config.batch_size, self.gen)
+        if self.scheduler is not None:  # the critic, actor and scheduler steps all read it
+            batch["split"] = self.split(batch["obs"])
+            # One forward pass of the scheduler serves the actor step (its tasks) and the
+            # scheduler's first step (its loss): the steps between do not change it.
+            batch["logits"] = self.scheduler.logits(*batch["split"][:2])
+        return batch
 
     @staticmethod
     def _critic_input(obs, action, sched) -> torch.Tensor:
@@ -646,7 +664,8 @@ class Learner:
         """Actor i maximises Q_i with a_i = mu_i(o_i, T_i^sch) and the others' actions from
         the buffer (eqs. 1-2); the mask puts robot i's fresh action only into critic i."""
         cfg, n = self.config, self.dims.n
-        now_sched = self._sched_features(b["split"]) if self.scheduler is not None else None
+        now_sched = (self._sched_features(b["split"], decode(b["logits"].detach(), cfg.decode))
+                     if self.scheduler is not None else None)
         actor_in = b["obs"] if now_sched is None else torch.cat([b["obs"], now_sched], -1)
         pre_tanh = self.actor(actor_in.transpose(0, 1))  # (n, B, 2)
         fresh = torch.tanh(pre_tanh).transpose(0, 1)  # (B, n, 2)
@@ -688,16 +707,22 @@ class Learner:
         returns the last loss."""
         cfg = self.config
         for step in range(cfg.scheduler_steps):
-            robots, tasks, _ = b["split"] if step == 0 else self.split(self.buffer.sample(
-                cfg.batch_size, self.gen, ("obs",))["obs"])
+            if step == 0:
+                loss = self.scheduler_step(*b["split"][:2], logits=b["logits"])
+                continue
+            robots, tasks, _ = self.split(self.buffer.sample(cfg.batch_size, self.gen,
+                                                             ("obs",))["obs"])
             loss = self.scheduler_step(robots, tasks)
         return loss
 
-    def scheduler_loss(self, robots: torch.Tensor, tasks: torch.Tensor) -> torch.Tensor:
-        """The configured scheduler loss on robots (B, n, 2), tasks (B, M, 3)."""
-        logits = self.scheduler.logits(robots, tasks)
+    def scheduler_loss(self, robots: torch.Tensor, tasks: torch.Tensor,
+                       logits: torch.Tensor | None = None) -> torch.Tensor:
+        """The configured scheduler loss on robots (B, n, 2), tasks (B, M, 3); ``logits``:
+        the scheduler's on them, if already computed (with their graph)."""
+        if logits is None:
+            logits = self.scheduler.logits(robots, tasks)
         if self.config.scheduler_loss == "paper":
-            return paper_scheduler_loss(torch.softmax(logits, -1), tasks[..., 2])
+            return paper_scheduler_loss(softmax_small(logits), tasks[..., 2])
         cost = assignment_cost_matrix(robots.numpy().astype(np.float64),
                                       tasks.numpy().astype(np.float64))
         if self.config.scheduler_loss == "cost":
@@ -707,9 +732,10 @@ class Learner:
         optimal = torch.as_tensor(min_cost_assignment(cost), dtype=torch.long)
         return optimal_scheduler_loss(logits, optimal)
 
-    def scheduler_step(self, robots: torch.Tensor, tasks: torch.Tensor) -> float:
+    def scheduler_step(self, robots: torch.Tensor, tasks: torch.Tensor,
+                       logits: torch.Tensor | None = None) -> float:
         """One Adam step on the scheduler loss; returns the loss before the step."""
-        loss = self.scheduler_loss(robots, tasks)
+        loss = self.scheduler_loss(robots, tasks, logits)
         self.scheduler_opt.zero_grad(set_to_none=True)
         loss.backward()
         self.scheduler_opt.step()

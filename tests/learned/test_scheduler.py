@@ -104,3 +104,18 @@ def test_logits_are_eq_5_and_6():
     explicit = scheduler.weight(q[:, :, None, :] * k[:, None, :, :]).squeeze(-1) / 2.0
     assert torch.allclose(scheduler.logits(robots, tasks), explicit, atol=1e-6)
     assert torch.allclose(scheduler(robots, tasks), torch.softmax(explicit, -1), atol=1e-6)
+
+
+def test_softmax_small_is_torch_softmax_with_its_gradient():
+    from learned.attsched import softmax_small
+
+    logits = torch.randn(64, 3, 5, generator=torch.Generator().manual_seed(0),
+                         requires_grad=True)
+    weights = torch.randn(64, 3, 5, generator=torch.Generator().manual_seed(1))
+    ours = softmax_small(logits)
+    (grad_ours,) = torch.autograd.grad((ours * weights).sum(), logits)
+    theirs = torch.softmax(logits, -1)
+    (grad_theirs,) = torch.autograd.grad((theirs * weights).sum(), logits)
+    assert torch.allclose(ours, theirs, atol=1e-7) and torch.allclose(grad_ours, grad_theirs,
+                                                                      atol=1e-6)
+    assert torch.allclose(ours.sum(-1), torch.ones(64, 3))
