@@ -438,11 +438,15 @@ class ReplayBuffer:
     Per transition: obs (n, d), action (n, 2), reward () (the team's), robot_reward (n,)
     (each robot's own, ``actor_reward: task``; zeros otherwise), next_obs (n, d),
     assigned (n,) long (the scheduler's tasks when the action was taken; zeros for plain
-    MADDPG). The scheduler's inputs are read back from the observations (``split_obs``)."""
+    MADDPG). With ``tasks`` > 0 (att-sched) also the scheduler's task inputs of obs and
+    next_obs, tasks and next_tasks (M, 3), as ``split_obs`` reads them from the
+    observations: computed once per transition in the rollout instead of at every sample."""
 
-    def __init__(self, capacity: int, n: int, obs_dim: int):
+    def __init__(self, capacity: int, n: int, obs_dim: int, tasks: int = 0):
         shapes = {"obs": (n, obs_dim), "action": (n, ACTION_DIM), "reward": (),
                   "robot_reward": (n,), "next_obs": (n, obs_dim)}
+        if tasks:
+            shapes.update(tasks=(tasks, TASK_DIM), next_tasks=(tasks, TASK_DIM))
         self.capacity = capacity
         self.data = {k: torch.zeros((capacity, *s)) for k, s in shapes.items()}
         self.data["assigned"] = torch.zeros((capacity, n), dtype=torch.long)
@@ -468,10 +472,12 @@ class ReplayBuffer:
         return {"size": self.size, "cursor": self.cursor,
                 "data": {k: v[:self.size].clone() for k, v in self.data.items()}}
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
+    def load_state_dict(self, state: dict[str, Any]) -> list[str]:
+        """Restore; returns the fields this buffer has and the state lacks."""
         self.size, self.cursor = int(state["size"]), int(state["cursor"])
         for k, v in state["data"].items():
             self.data[k][:self.size] = v
+        return [k for k in self.data if k not in state["data"]]
 
 
 # --------------------------------------------------------------------------- 4. learner
@@ -539,7 +545,9 @@ class Learner:
             p.requires_grad_(False)
         self.scheduler = (AttentionScheduler(config.encoder_units, config.query_units)
                           if config.uses_scheduler else None)
-        self.buffer = ReplayBuffer(config.buffer_size, n, d) if training else None
+        self.buffer = (ReplayBuffer(config.buffer_size, n, d,
+                                    dims.tasks if config.uses_scheduler else 0)
+                       if training else None)
         self.gen = torch.Generator().manual_seed(config.seed + 1)
         self.update_credit = 0.0  # fractional updates carried between env steps
         if not training:
@@ -557,27 +565,36 @@ class Learner:
     def split(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         return split_obs(obs, self.dims.m, self.dims.tasks)
 
-    def schedule(self, obs: torch.Tensor, how: str | None = None) -> torch.Tensor:
+    def stored_split(self, obs: torch.Tensor, tasks: torch.Tensor
+                     ) -> tuple[torch.Tensor, torch.Tensor, None]:
+        """``split(obs)`` from a buffer's stored tasks (the machine indices are not stored)."""
+        return obs[..., ObsLayout(self.dims.n, self.dims.m).position], tasks, None
+
+    def schedule(self, obs: torch.Tensor, how: str | None = None,
+                 split: tuple | None = None) -> torch.Tensor:
         """The scheduler's tasks (B, n) (indices into the needing machines) for obs
-        (B, n, d); zeros for plain MADDPG (its networks do not read them)."""
+        (B, n, d) (``split``: ``self.split(obs)`` if already computed); zeros for plain
+        MADDPG (its networks do not read them)."""
         if self.scheduler is None:
             return torch.zeros(obs.shape[:2], dtype=torch.long)
-        robots, tasks, _ = self.split(obs)
+        robots, tasks, _ = split or self.split(obs)
         with torch.no_grad():
             return decode(self.scheduler.logits(robots, tasks), how or self.config.decode)
 
-    def actor_input(self, obs: torch.Tensor, assigned: torch.Tensor) -> torch.Tensor:
+    def actor_input(self, obs: torch.Tensor, assigned: torch.Tensor,
+                    split: tuple | None = None) -> torch.Tensor:
         """obs (B, n, d), assigned (B, n) -> actor input (n, B, d [+ 3]), with T_i^sch."""
         if self.scheduler is not None:
-            robots, tasks, _ = self.split(obs)
+            robots, tasks, _ = split or self.split(obs)
             obs = torch.cat([obs, scheduled_features(robots, tasks, assigned)], dim=-1)
         return obs.transpose(0, 1)
 
     def act(self, obs: torch.Tensor, assigned: torch.Tensor, greedy_rate: float = 0.0,
-            noise: float = 0.0) -> torch.Tensor:
+            noise: float = 0.0, split: tuple | None = None) -> torch.Tensor:
         """Actions (B, n, 2) in [-1, 1]; deterministic unless greedy_rate or noise > 0."""
         with torch.no_grad():
-            action = torch.tanh(self.actor(self.actor_input(obs, assigned))).transpose(0, 1)
+            action = torch.tanh(self.actor(self.actor_input(obs, assigned, split))
+                                ).transpose(0, 1)
         if noise > 0:
             action = (action + noise * torch.randn(action.shape, generator=self.gen)).clamp(-1, 1)
         if greedy_rate > 0:
@@ -620,7 +637,7 @@ class Learner:
         logits on them (with their graph)."""
         batch = self.buffer.sample(self.config.batch_size, self.gen)
         if self.scheduler is not None:  # the critic, actor and scheduler steps all read it
-            batch["split"] = self.split(batch["obs"])
+            batch["split"] = self.stored_split(batch["obs"], batch["tasks"])
             # One forward pass of the scheduler serves the actor step (its tasks) and the
             # scheduler's first step (its loss): the steps between do not change it.
             batch["logits"] = self.scheduler.logits(*batch["split"][:2])
@@ -641,7 +658,8 @@ class Learner:
         cfg, n = self.config, self.dims.n
         use_sched = self.scheduler is not None
         with torch.no_grad():
-            next_sched = self._sched_features(self.split(b["next_obs"])) if use_sched else None
+            next_sched = (self._sched_features(self.stored_split(b["next_obs"], b["next_tasks"]))
+                          if use_sched else None)
             next_in = b["next_obs"] if next_sched is None else torch.cat(
                 [b["next_obs"], next_sched], -1)
             next_action = torch.tanh(self.target_actor(next_in.transpose(0, 1))).transpose(0, 1)
@@ -710,8 +728,8 @@ class Learner:
             if step == 0:
                 loss = self.scheduler_step(*b["split"][:2], logits=b["logits"])
                 continue
-            robots, tasks, _ = self.split(self.buffer.sample(cfg.batch_size, self.gen,
-                                                             ("obs",))["obs"])
+            extra = self.buffer.sample(cfg.batch_size, self.gen, ("obs", "tasks"))
+            robots, tasks, _ = self.stored_split(extra["obs"], extra["tasks"])
             loss = self.scheduler_step(robots, tasks)
         return loss
 
@@ -774,7 +792,11 @@ class Learner:
         self.critic_opt.load_state_dict(state["critic_opt"])
         if self.scheduler_opt is not None:
             self.scheduler_opt.load_state_dict(state["scheduler_opt"])
-        self.buffer.load_state_dict(state["buffer"])
+        missing = self.buffer.load_state_dict(state["buffer"])
+        if missing:  # a resume.pt of older code: read the tasks back from the observations
+            size = self.buffer.size
+            for key, source in (("tasks", "obs"), ("next_tasks", "next_obs")):
+                self.buffer.data[key][:size] = self.split(self.buffer.data[source][:size])[1]
         self.gen.set_state(state["gen"])
         self.update_credit = float(state["update_credit"])
 
@@ -806,21 +828,26 @@ def collect_iteration(learner: Learner, env, iteration: int, episodes_done: int,
     the buffer holds ``learning_starts`` transitions. Returns the episode returns (B,)."""
     cfg = learner.config
     obs = _obs(env.reset(seed=iteration_seed(cfg.seed, iteration)))
+    split = learner.split(obs) if learner.scheduler is not None else None
     rate = greedy_rate_at(cfg, episodes_done)
     returns = np.zeros(env.batch)
     for _ in range(env.steps):
-        assigned = learner.schedule(obs)  # the paper's δ^t: reassigned every step
-        action = learner.act(obs, assigned, rate, cfg.action_noise)
+        assigned = learner.schedule(obs, split=split)  # the paper's δ^t: every step anew
+        action = learner.act(obs, assigned, rate, cfg.action_noise, split)
         next_obs, reward, _, _ = env.step(action.numpy().astype(np.float64))
+        next_obs = _obs(next_obs)
         transition = {"obs": obs, "action": action, "reward": _obs(reward),
-                      "next_obs": _obs(next_obs), "assigned": assigned}
+                      "next_obs": next_obs, "assigned": assigned}
+        next_split = None
+        if split is not None:
+            next_split = learner.split(next_obs)
+            transition.update(tasks=split[1], next_tasks=next_split[1])
         if cfg.actor_reward == "task":
-            machine = torch.gather(learner.split(obs)[2], 1, assigned).numpy()
+            machine = torch.gather(split[2], 1, assigned).numpy()
             transition["robot_reward"] = _obs(env.robot_rewards(machine))
-        next_obs = transition["next_obs"]
         returns += reward
         learner.buffer.add(transition)
-        obs = next_obs
+        obs, split = next_obs, next_split
         if learner.buffer.size >= max(cfg.learning_starts, cfg.batch_size):
             learner.update_credit += env.batch / cfg.update_every
             while learner.update_credit >= 1.0:

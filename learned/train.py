@@ -395,7 +395,7 @@ def training_estimate(config, world):
 
     n, m = world.robot_count, machine_count(world)
     obs_dim = ObsLayout(n, m).dim
-    transition = 2 * n * obs_dim + 4 * n + 1
+    transition = 2 * n * obs_dim + 4 * n + 1 + 6 * needing_count(world)  # + att-sched's tasks
     buffer = 4.0 * transition * config.buffer_size
     envs = 8.0 * 12 * (n * (n + m)) * max(config.n_envs, config.eval_episodes)
     critic_in = n * obs_dim + 2 * n + n * needing_count(world)

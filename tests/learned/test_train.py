@@ -307,3 +307,20 @@ def test_scalar_head_and_split_first_layer_match_the_plain_layers():
                        sched.flatten(1).expand(3, -1, -1)], -1)
     torch.testing.assert_close(learner._first_layer_with_actions(obs, action, sched),
                                learner.critic.layers[0](whole))
+
+
+def test_the_buffers_stored_tasks_are_the_schedulers_inputs_and_old_resumes_get_them():
+    env = JobShopEnv(WORLD, batch=4)
+    learner = Learner(tiny("att-sched", learning_starts=10 ** 6), Dims.of_env(env))
+    collect_iteration(learner, env, 0, 0, UpdateStats())
+    data, size = learner.buffer.data, learner.buffer.size
+    for key, source in (("tasks", "obs"), ("next_tasks", "next_obs")):
+        assert torch.equal(data[key][:size], learner.split(data[source][:size])[1])
+    # a resume.pt written before the buffer stored tasks: they are read back on load
+    state = learner.training_state()
+    for key in ("tasks", "next_tasks"):
+        del state["buffer"]["data"][key]
+    again = Learner(tiny("att-sched"), Dims.of_env(env))
+    again.load_training_state(state)
+    for key in ("tasks", "next_tasks"):
+        assert torch.equal(again.buffer.data[key][:size], data[key][:size])
