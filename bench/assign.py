@@ -6,7 +6,6 @@ Run: planopt bench assign [--repeats N]
 
 from __future__ import annotations
 
-import argparse
 import statistics
 import sys
 import time
@@ -14,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+
+from planopt.terminal import ArgumentParser
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import print_table, run  # noqa: E402
@@ -61,7 +62,7 @@ def timed(fn, repeats: int) -> tuple[float, object]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="planopt bench assign", description=__doc__)
+    parser = ArgumentParser(prog="planopt bench assign", description=__doc__)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--size", type=int, default=1000, help="n = m_Y for the Hungarian")
     args = parser.parse_args(argv)

@@ -15,6 +15,8 @@ import sys
 import time
 from pathlib import Path
 
+from planopt.terminal import ArgumentParser
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import print_table, run  # noqa: E402
 
@@ -46,9 +48,9 @@ CASES = [
 
 
 def main(argv: list[str] | None = None) -> None:
-    argparse.ArgumentParser(prog="planopt bench budget", description=__doc__,
-                            formatter_class=argparse.RawDescriptionHelpFormatter
-                            ).parse_args(argv)
+    ArgumentParser(prog="planopt bench budget", description=__doc__,
+                   formatter_class=argparse.RawDescriptionHelpFormatter
+                   ).parse_args(argv)
     from planopt.scenario import SCENARIO_DIR  # the packaged files, wherever it is run from
 
     rows = []

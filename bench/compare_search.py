@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from planopt.terminal import ArgumentParser
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import SEED_HELP, check_seeds, int_list, mean_pm, print_table, run  # noqa: E402
 
@@ -83,7 +85,7 @@ def _base_of(results: np.ndarray, runs: list, solver: str, variant: str,
 
 
 def _parse(argv) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="planopt bench compare_search")
+    parser = ArgumentParser(prog="planopt bench compare_search")
     parser.add_argument("--seeds", type=int, default=10, help=SEED_HELP + " (default 10)")
     parser.add_argument("--first-seed", type=int, default=0,
                         help="seeds first-seed .. first-seed + seeds - 1")

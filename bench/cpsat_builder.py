@@ -20,6 +20,7 @@ from _util import run  # bench/ is the script's folder: on sys.path
 from planopt.search import api
 from planopt.search.exact import group_model, group_model_named
 from planopt.search.linear_model import build_model
+from planopt.terminal import ArgumentParser
 
 
 def group_inputs(model):
@@ -41,8 +42,8 @@ def group_inputs(model):
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(prog="planopt bench cpsat_builder", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser(prog="planopt bench cpsat_builder", description=__doc__,
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--horizon", type=int, default=5)
     parser.add_argument("--windows", type=int, default=20)
     args = parser.parse_args()

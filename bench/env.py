@@ -6,13 +6,14 @@ all measured in this run. Run: planopt bench env [--repeats N] [--steps K]
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
+
+from planopt.terminal import ArgumentParser
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import print_table, run  # noqa: E402
@@ -91,7 +92,7 @@ def torch_threads() -> int:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="planopt bench env", description=__doc__)
+    parser = ArgumentParser(prog="planopt bench env", description=__doc__)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--steps", type=int, default=20, help="steps per repeat")
     args = parser.parse_args(argv)

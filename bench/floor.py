@@ -17,12 +17,13 @@ Run: planopt bench floor [--repeats N] [--episodes N]
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 from pathlib import Path
 
 import numpy as np
+
+from planopt.terminal import ArgumentParser
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import median_time, print_table, run  # noqa: E402
@@ -81,7 +82,7 @@ def _start_contacts(result) -> float:
 
 
 def main(argv: list[str]) -> None:
-    parser = argparse.ArgumentParser(prog="planopt bench floor", description=__doc__.split(
+    parser = ArgumentParser(prog="planopt bench floor", description=__doc__.split(
         "\n\n")[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--episodes", type=int, default=20)

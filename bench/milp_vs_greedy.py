@@ -23,6 +23,7 @@ import planopt
 from planopt.scenario import parse_set_pairs
 from planopt.search.episode import run_scenario
 from planopt.solvers import make_solver
+from planopt.terminal import ArgumentParser
 
 
 class _GreedyWithGap:
@@ -57,8 +58,8 @@ def _ci(values) -> str:
 
 
 def _parse(argv) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="planopt bench milp_vs_greedy",
-                                     description=__doc__.split("\n\n")[0])
+    parser = ArgumentParser(prog="planopt bench milp_vs_greedy",
+                            description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=10, help=SEED_HELP + " (default 10)")
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--time-limit", type=float, default=2.0)

@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.distance import cdist
 
+from planopt.terminal import ArgumentParser
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import print_table, run  # noqa: E402
 
@@ -102,7 +104,7 @@ def tiny_table(args: argparse.Namespace) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="planopt bench routing", description=__doc__)
+    parser = ArgumentParser(prog="planopt bench routing", description=__doc__)
     parser.add_argument("--instances", type=int, default=3)
     parser.add_argument("--robots", type=int, default=20)
     parser.add_argument("--tasks", type=int, default=100)

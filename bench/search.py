@@ -5,13 +5,14 @@ Run: planopt bench search [--repeats N]
 
 from __future__ import annotations
 
-import argparse
 import statistics
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+from planopt.terminal import ArgumentParser
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import median_time, print_table, run  # noqa: E402
@@ -65,7 +66,7 @@ def greedy_decision_ms(horizon: int, decisions: int, mode: str = "confirm"
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(prog="planopt bench search")
+    parser = ArgumentParser(prog="planopt bench search")
     parser.add_argument("--repeats", type=int, default=5, help="episodes for the end-to-end time")
     args = parser.parse_args(argv or [])
     rows = [["world step, 200x200 grid, 32 UAVs, 40 targets", f"{world_step_ms(200):.2f} ms",

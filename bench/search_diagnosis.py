@@ -27,7 +27,6 @@ Flies the scenario's planner (``--set solver.name=...`` for another) and prints
 
 from __future__ import annotations
 
-import argparse
 import sys
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
@@ -50,6 +49,7 @@ from planopt.search.grid import HEADINGS, footprint_offsets, in_footprints, in_g
 from planopt.search.infomap import bayes_update, compensate
 from planopt.search.params import SearchParams
 from planopt.search.world import World
+from planopt.terminal import ArgumentParser
 
 # the labels of episode.TARGET_FATES, in its order
 FATES = ("captured", "missed, confirming look", "missed, other looks only", "never in view")
@@ -239,8 +239,8 @@ def _discovery_table(results: list[dict], label: str) -> None:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(prog="planopt bench search_diagnosis",
-                                 description=__doc__.split("\n\n")[0])
+    ap = ArgumentParser(prog="planopt bench search_diagnosis",
+                        description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default=None, help="scenario file (default: the packaged one)")
     ap.add_argument("--seeds", type=int, default=30, help=SEED_HELP + " (default 30)")
     ap.add_argument("--first-seed", type=int, default=0)

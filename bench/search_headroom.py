@@ -49,6 +49,7 @@ from planopt.errors import InputError
 from planopt.scenario import DEFAULT_SCENARIO, parse_set_pairs
 from planopt.search import cue, episode
 from planopt.search.grid import in_footprints
+from planopt.terminal import ArgumentParser
 
 PROBES = ("as it is", "true suspects", "+ cue sensor sees", "true suspects + cue sensor sees",
           "track after cue sensor", "track after any sensor", "oracle")
@@ -137,7 +138,7 @@ def _init_worker() -> None:
 
 
 def _parse(argv) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="planopt bench search_headroom")
+    parser = ArgumentParser(prog="planopt bench search_headroom")
     parser.add_argument("--scenario", default=str(DEFAULT_SCENARIO))
     parser.add_argument("--seeds", type=int, default=30, help=SEED_HELP + " (default 30)")
     parser.add_argument("--first-seed", type=int, default=0)

@@ -25,6 +25,8 @@ import time
 import warnings
 from pathlib import Path
 
+from planopt.terminal import ArgumentParser
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _util import print_table, run  # noqa: E402
 
@@ -109,8 +111,8 @@ def row(name: str, seconds: float, updates: int, iterations: int,
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="planopt bench train", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser(prog="planopt bench train", description=__doc__,
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--iterations", type=int, default=4,
                         help="timed iterations of 500 episodes each (default 4)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")

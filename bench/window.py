@@ -12,7 +12,6 @@ Suites: ``default`` (8 UAVs, 50x50) at H = 5, milp time limit 1 s; ``large`` (16
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
@@ -21,6 +20,7 @@ import numpy as np
 from _util import run  # bench/ is the script's folder: on sys.path
 
 from planopt.search import api
+from planopt.terminal import ArgumentParser
 
 SUITES = {"default": (None, 5, 1.0), "large": ("uav_search_large.yaml", 6, 10.0)}
 SOLVERS = ("milp", "lp", "qp", "greedy")
@@ -98,7 +98,7 @@ def _report(suite: str, rows: list[dict], solvers: tuple[str, ...], scenario, *,
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="planopt bench window")
+    parser = ArgumentParser(prog="planopt bench window")
     parser.add_argument("--suite", choices=("default", "large", "both"), default="both")
     parser.add_argument("--windows", type=int, default=20)
     parser.add_argument("--workers", type=int, default=1, help="CP-SAT workers for milp")

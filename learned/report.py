@@ -14,7 +14,6 @@ episodes (same scenario seed, so the same states).
 
 from __future__ import annotations
 
-import argparse
 import json
 import re
 from pathlib import Path
@@ -23,6 +22,7 @@ import numpy as np
 
 from planopt.report.training import read_log
 from planopt.results import atomic_write_bytes, save_figure
+from planopt.terminal import ArgumentParser
 
 VARIANT_LABELS = {"att-sched": "Att-Sched (paper: eq. 8 loss, argmax)",
                   "maddpg": "MADDPG (paper's baseline)",
@@ -265,7 +265,7 @@ def _write_json(path: Path, data) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m learned.report")
+    parser = ArgumentParser(prog="python -m learned.report")
     sub = parser.add_subparsers(dest="what", required=True)
     c = sub.add_parser("curves")
     c.add_argument("runs", type=Path)

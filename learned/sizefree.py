@@ -14,7 +14,6 @@ Markov networks, the loss of a structured SVM). torch only; trained by
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -24,6 +23,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from learned import require_torch
+from planopt.terminal import ArgumentParser
 
 ALGORITHM = "size-free"
 FEATURES = 8
@@ -149,7 +149,7 @@ def train(config: SizeFreeConfig, out: Path, quiet: bool = False, command: str =
 
 def main(argv: list[str]) -> int:
     """Entry point ``planopt.trainers: size-free``."""
-    parser = argparse.ArgumentParser(prog="planopt train size-free", description=__doc__)
+    parser = ArgumentParser(prog="planopt train size-free", description=__doc__)
     parser.add_argument("--out", help="folder for policy.pt, which must not exist (default:"
                                       " runs/size-free-seedN)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")

@@ -32,6 +32,8 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
+from planopt.terminal import ArgumentParser
+
 FORMAT = "planopt.learned/1"
 CSV_FIELDS = ["episodes", "env_steps", "updates", "wall_s", "train_s", "cpu_s", "greedy_rate",
               "train_return", "eval_return", "critic_loss", "actor_loss", "scheduler_loss",
@@ -288,10 +290,10 @@ def _stop_between_iterations():
 
 
 def _parser(algorithm: str) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog=f"planopt train {algorithm}",
         description="Train on the batched job-shop env (paper Table 1 defaults; see"
-                    " learned/attsched.py Config for every field).")
+           " learned/attsched.py Config for every field).")
     parser.add_argument("--config", help="YAML mapping of Config fields")
     parser.add_argument("--scenario", help="robot_assignment scenario YAML whose world to"
                         " train on (default: the paper's shop, docs/design.md §4.1 defaults)")

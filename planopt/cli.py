@@ -19,6 +19,7 @@ from pathlib import Path
 
 from planopt import __version__
 from planopt.errors import InputError
+from planopt.terminal import ArgumentParser
 
 TRAINER_GROUP = "planopt.trainers"
 BENCH_DIR = Path(__file__).resolve().parent.parent / "bench"
@@ -207,10 +208,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="planopt",
         description="Planning for teams of robots and UAVs: exact (MILP), relaxed (LP/QP),"
-                    " heuristic and learned planners, compared on one objective.")
+           " heuristic and learned planners, compared on one objective.")
     parser.add_argument("--version", action="version", version=f"planopt {__version__}")
     sub = parser.add_subparsers(dest="verb", required=True, metavar="VERB")
     _add_solve(sub)
@@ -322,7 +323,12 @@ def exit_code(call) -> int:
     """Run ``call()`` under the command-line contract: bad input is its ``error:`` lines
     and 2 (no traceback), SIGTERM 143, Ctrl-C 130, else what it returns (None: 0)."""
     try:
-        code = int(call() or 0)
+        try:
+            code = int(call() or 0)
+        except SystemExit as exc:  # argparse after --help: its text must reach stdout too
+            if exc.code not in (0, None):
+                raise
+            code = 0
         if sys.stdout is not None:  # None: started with stdout closed (`>&-`)
             sys.stdout.flush()  # buffered output that cannot be written fails here, under
         return code  # the contract, not in the interpreter's flush at exit

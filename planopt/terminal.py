@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
+import sys
+
 
 def stdout_console():
     """A ``rich.console.Console`` on stdout whose closed pipe raises ``BrokenPipeError``.
@@ -16,3 +19,15 @@ def stdout_console():
             raise BrokenPipeError
 
     return _Console()
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse's parser, except that help or usage that cannot be written raises.
+
+    Why: argparse drops an OSError from its own writes (``_print_message``), so
+    ``planopt --help > /dev/full`` printed nothing and exited 0; raised, it reaches
+    ``planopt.cli.exit_code``, which says that standard output cannot be written."""
+
+    def _print_message(self, message: str, file=None) -> None:
+        if message:
+            (file or sys.stderr).write(message)

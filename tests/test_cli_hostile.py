@@ -82,6 +82,28 @@ def test_a_full_stdout_is_one_error_line(verb):
                                    " on device")
 
 
+@pytest.mark.parametrize("buffered", [True, False])
+@pytest.mark.parametrize("verb", [["--help"], ["solve", "--help"], ["bench", "train", "--help"]])
+def test_help_into_a_full_stdout_is_one_error_line(verb, buffered):
+    # argparse drops its own write errors: the help was lost with exit 0 (unbuffered), or
+    # failed in the interpreter's flush at exit with exit 120 (buffered)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    if not buffered:
+        env["PYTHONUNBUFFERED"] = "1"
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([*PLANOPT, *verb], stdout=full, stderr=subprocess.PIPE,
+                              timeout=60, text=True, env=env)
+    assert done.returncode == 1, done.stderr
+    assert done.stderr.strip() == ("error: cannot write to standard output: No space left"
+                                   " on device")
+
+
+def test_help_still_prints_and_exits_0():
+    done = subprocess.run([*PLANOPT, "solve", "--help"], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0 and done.stdout.startswith("usage: planopt solve")
+
+
 def test_ctrl_c_inside_a_cp_sat_solve_stops_the_run_as_interrupted():
     # CP-SAT would take SIGINT for itself and the run would carry on to the end
     proc = subprocess.Popen([*PLANOPT, "solve", str(SCENARIO_DIR / "jobshop_aisles.yaml"),
