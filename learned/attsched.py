@@ -531,6 +531,7 @@ class Learner:
         creating Adam imports much of torch, seconds on a busy machine)."""
         self.config = config
         self.dims = dims
+        self._position = ObsLayout(dims.n, dims.m).position  # a robot's own (x, y) in its obs
         torch.manual_seed(config.seed)  # network initialisation only; later draws use gen
         n, d = dims.n, dims.obs_dim
         sched = SCHED_DIM if config.uses_scheduler else 0
@@ -568,7 +569,7 @@ class Learner:
     def stored_split(self, obs: torch.Tensor, tasks: torch.Tensor
                      ) -> tuple[torch.Tensor, torch.Tensor, None]:
         """``split(obs)`` from a buffer's stored tasks (the machine indices are not stored)."""
-        return obs[..., ObsLayout(self.dims.n, self.dims.m).position], tasks, None
+        return obs[..., self._position], tasks, None
 
     def schedule(self, obs: torch.Tensor, how: str | None = None,
                  split: tuple | None = None) -> torch.Tensor:
@@ -792,8 +793,8 @@ class Learner:
         self.critic_opt.load_state_dict(state["critic_opt"])
         if self.scheduler_opt is not None:
             self.scheduler_opt.load_state_dict(state["scheduler_opt"])
-        missing = self.buffer.load_state_dict(state["buffer"])
-        if missing:  # a resume.pt of older code: read the tasks back from the observations
+        missing = set(self.buffer.load_state_dict(state["buffer"]))
+        if missing & {"tasks", "next_tasks"}:  # older code's resume.pt: read them back
             size = self.buffer.size
             for key, source in (("tasks", "obs"), ("next_tasks", "next_obs")):
                 self.buffer.data[key][:size] = self.split(self.buffer.data[source][:size])[1]

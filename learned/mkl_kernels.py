@@ -3,7 +3,7 @@
 torch's CPU build runs its matrix products on oneMKL, which picks a code path only after
 asking whether the CPU is Intel's; on an AMD CPU it runs generic kernels. On this
 project's 2-core AMD EPYC machine (AVX-512) a 1,024 x 1,024 float32 matmul runs at
-82-92 GFLOP/s so, and at 181-195 GFLOP/s with the kernels of its instruction set; a whole
+82-92 GFLOP/s, and at 181-195 GFLOP/s with the kernels of its instruction set; a whole
 ``planopt train att-sched --set threads=2`` took 133 s against 174 s (README: "Training
 time"). ``scripts/setup.sh`` compiles the one-function library ``native/mkl_cpu.c`` that
 answers that question with yes; this module loads it into the process's global symbol
@@ -11,7 +11,9 @@ scope before torch is imported, so oneMKL's lookup of the function finds it firs
 
 Nothing is loaded on other vendors, where torch is already imported (the kernels must not
 depend on what ran first), or with ``PLANOPT_MKL_VENDOR=keep`` in the environment. A run
-is reproducible at one setting: the kernels block their sums differently.
+is reproducible at one setting: the kernels block their sums differently. The answer is
+the whole process's: an MKL loaded later into it (an MKL build of numpy) takes the
+instruction-set kernels too.
 """
 
 from __future__ import annotations
@@ -54,7 +56,14 @@ def use_isa_kernels() -> str:
 
 
 def _decide() -> str:
-    if os.environ.get("PLANOPT_MKL_VENDOR") == "keep":
+    setting = os.environ.get("PLANOPT_MKL_VENDOR", "")
+    if setting not in ("", "keep"):
+        from planopt.errors import InputError
+
+        raise InputError(f"{setting!r} is not a setting: the one value is 'keep' (oneMKL's"
+                         " own kernels); unset it for the instruction-set kernels",
+                         field="PLANOPT_MKL_VENDOR")
+    if setting == "keep":
         return "vendor default (PLANOPT_MKL_VENDOR=keep)"
     if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):
         return "vendor default (not Linux on x86-64)"
@@ -65,9 +74,14 @@ def _decide() -> str:
         return "vendor default (torch was imported first)"
     path = library_path()
     if not path.is_file():
-        return f"vendor default ({path} not built: scripts/setup.sh builds it with cc)"
+        return (f"vendor default ({path} not built: scripts/setup.sh builds it, or cc -shared"
+                f" -fPIC -O2 -o {path} learned/native/mkl_cpu.c)")
     try:
         ctypes.CDLL(str(path), mode=ctypes.RTLD_GLOBAL)
-    except OSError as exc:
-        return f"vendor default ({path} does not load: {exc})"
+        # what oneMKL will find: the process's first definition of the function
+        answer = ctypes.CDLL(None).mkl_serv_intel_cpu_true()
+    except (OSError, AttributeError) as exc:
+        return f"vendor default ({path.name} does not load or lacks the function: {exc})"
+    if answer != 1:
+        return f"vendor default ({path.name} answers {answer})"
     return f"isa (loaded {path.name} on an AMD CPU)"

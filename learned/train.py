@@ -110,10 +110,10 @@ class _Run:
     run writes the same rows as an uninterrupted one)."""
 
     def __init__(self, config, world, out: Path, resume: bool, command: str):
-        import torch
+        from learned import require_torch
 
+        torch = require_torch("train")  # first: oneMKL's kernels are chosen before torch loads
         from learned.attsched import Dims, Learner, UpdateStats
-        from learned.mkl_kernels import use_isa_kernels
         from planopt.assign.env import JobShopEnv
 
         torch.set_num_threads(config.threads)
@@ -143,8 +143,21 @@ class _Run:
         self.meta = {"format": FORMAT, "algorithm": config.algorithm,
                      "config": config.to_dict(), "dims": dims.__dict__,
                      "world": world.model_dump(mode="json"), "command": command,
-                     "mkl_kernels": use_isa_kernels()}
+                     "mkl_kernels": self._kernels(resume)}
         self.started, self.cpu_started = time.perf_counter(), time.process_time()
+
+    def _kernels(self, resume: bool) -> list[str]:
+        """config.json's ``mkl_kernels``: the saved run's, and this process's if they differ."""
+        from learned.mkl_kernels import use_isa_kernels
+
+        now = use_isa_kernels()
+        if not resume:
+            return [now]
+        try:
+            saved = kernels_of(json.loads((self.out / "config.json").read_text()))
+        except (OSError, ValueError):
+            saved = ["unrecorded"]
+        return saved if saved[-1] == now else [*saved, now]
 
     def wall(self) -> float:
         return self.wall_before + time.perf_counter() - self.started
@@ -293,7 +306,7 @@ def _parser(algorithm: str) -> argparse.ArgumentParser:
     parser = ArgumentParser(
         prog=f"planopt train {algorithm}",
         description="Train on the batched job-shop env (paper Table 1 defaults; see"
-           " learned/attsched.py Config for every field).")
+                    " learned/attsched.py Config for every field).")
     parser.add_argument("--config", help="YAML mapping of Config fields")
     parser.add_argument("--scenario", help="robot_assignment scenario YAML whose world to"
                         " train on (default: the paper's shop, docs/design.md §4.1 defaults)")
@@ -397,7 +410,9 @@ def training_estimate(config, world):
 
     n, m = world.robot_count, machine_count(world)
     obs_dim = ObsLayout(n, m).dim
-    transition = 2 * n * obs_dim + 4 * n + 1 + 6 * needing_count(world)  # + att-sched's tasks
+    transition = 2 * n * obs_dim + 4 * n + 1
+    if config.uses_scheduler:  # the scheduler's task inputs of obs and next_obs
+        transition += 2 * 3 * needing_count(world)
     buffer = 4.0 * transition * config.buffer_size
     envs = 8.0 * 12 * (n * (n + m)) * max(config.n_envs, config.eval_episodes)
     critic_in = n * obs_dim + 2 * n + n * needing_count(world)
@@ -431,13 +446,45 @@ def _saved_run(out: Path):
                          field="--resume") from None
 
 
-def _warn_if_other_kernels(saved: str | None, out: Path) -> None:
+def _resume(algorithm: str, args, out: Path):
+    """(config, world, command) of the run in ``out`` that ``args`` resume; whatever the
+    arguments change of it is an InputError."""
+    from planopt.errors import InputError
+
+    if not (out / "resume.pt").is_file():
+        raise InputError(f"no run to resume in {out} (resume.pt missing)", field="--resume")
+    config, world = _saved_run(out)
+    given = {k for k in ("config", "scenario", "episodes") if getattr(args, k)}
+    if given or args.set:
+        raise InputError("--resume continues the saved run with its own config; drop"
+                         " --config/--set/--scenario/--episodes", field="--resume")
+    if config.algorithm != algorithm:
+        raise InputError(f"the run in {out} is {config.algorithm}'s; resume it with"
+                         f" planopt train {config.algorithm}", field="--resume")
+    if args.seed is not None and args.seed != config.seed:
+        raise InputError(f"the run in {out} has seed {config.seed}", field="--seed")
+    meta = json.loads((out / "config.json").read_text())
+    _warn_if_other_kernels(kernels_of(meta), out)
+    return config, world, meta.get("command")
+
+
+def kernels_of(meta: dict[str, Any]) -> list[str]:
+    """The oneMKL kernels of each part of a run (config.json's ``mkl_kernels``: one status
+    per start and resume on other kernels; a run saved before it was recorded: one
+    'unrecorded')."""
+    kernels = meta.get("mkl_kernels")
+    if isinstance(kernels, str):
+        return [kernels]
+    return list(kernels) if isinstance(kernels, list) and kernels else ["unrecorded"]
+
+
+def _warn_if_other_kernels(saved: list[str], out: Path) -> None:
     """A resumed run equals an uninterrupted one only on the same oneMKL kernels."""
     from learned.mkl_kernels import use_isa_kernels
 
     now = use_isa_kernels()
-    if saved is not None and saved.split()[0] != now.split()[0]:
-        print(f"warning: the run in {out} was trained on oneMKL kernels '{saved}', this"
+    if saved[-1] != now:
+        print(f"warning: the run in {out} was trained on oneMKL kernels '{saved[-1]}', this"
               f" process has '{now}'; the continuation will differ from an uninterrupted"
               " run in float rounding", file=sys.stderr)
 
@@ -510,22 +557,8 @@ def main(algorithm: str, argv: list[str]) -> int:
 
     check_folder(out, "--out")  # names too long for the OS, a file, a read-only place
     if args.resume:
-        if not (out / "resume.pt").is_file():
-            raise InputError(f"no run to resume in {out} (resume.pt missing)", field="--resume")
-        saved = _saved_run(out)
-        given = {k for k in ("config", "scenario", "episodes") if getattr(args, k)}
-        if given or args.set:
-            raise InputError("--resume continues the saved run with its own config; drop"
-                             " --config/--set/--scenario/--episodes", field="--resume")
-        config, world = saved
-        if config.algorithm != algorithm:
-            raise InputError(f"the run in {out} is {config.algorithm}'s; resume it with"
-                             f" planopt train {config.algorithm}", field="--resume")
-        if args.seed is not None and args.seed != config.seed:
-            raise InputError(f"the run in {out} has seed {config.seed}", field="--seed")
-        meta = json.loads((out / "config.json").read_text())
-        command = meta.get("command", command)
-        _warn_if_other_kernels(meta.get("mkl_kernels"), out)
+        config, world, saved_command = _resume(algorithm, args, out)
+        command = saved_command or command
     else:
         _refuse_a_run_there(out, args.force)
     from planopt import budget

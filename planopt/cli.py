@@ -211,7 +211,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = ArgumentParser(
         prog="planopt",
         description="Planning for teams of robots and UAVs: exact (MILP), relaxed (LP/QP),"
-           " heuristic and learned planners, compared on one objective.")
+                    " heuristic and learned planners, compared on one objective.")
     parser.add_argument("--version", action="version", version=f"planopt {__version__}")
     sub = parser.add_subparsers(dest="verb", required=True, metavar="VERB")
     _add_solve(sub)

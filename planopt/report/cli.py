@@ -19,8 +19,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = ArgumentParser(
         prog="planopt report",
         description="Run every scenario x solver x seed of a suite (cached: a rerun runs only"
-           " what is missing) and write results.csv, timing.csv, report.md and a"
-           " self-contained report.html.")
+                    " what is missing) and write results.csv, timing.csv, report.md and a"
+                    " self-contained report.html.")
     parser.add_argument("suite", help="suite YAML (see scenarios/suites/)")
     parser.add_argument("--out", help="report folder (default: reports/<suite name>)")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1,

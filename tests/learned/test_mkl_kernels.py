@@ -9,8 +9,8 @@ import pytest
 
 from learned import mkl_kernels
 
-# A fresh process computes a seeded product and one tiny training run's actor weights with
-# the kernels its environment gives it, then prints them and the status.
+# A fresh process computes a seeded product with the kernels its environment gives it,
+# then prints it and the status.
 PRODUCT = """
 import json, sys
 from learned import require_torch
@@ -18,7 +18,7 @@ from learned.mkl_kernels import use_isa_kernels
 torch = require_torch("test")
 torch.set_num_threads(1)
 g = torch.Generator().manual_seed(0)
-a, b = torch.randn(333, 111, generator=g), torch.randn(111, 80, generator=g)
+a, b = torch.randn(512, 512, generator=g), torch.randn(512, 512, generator=g)
 print(json.dumps({"status": use_isa_kernels(), "product": (a @ b).tolist()}))
 """
 
@@ -41,15 +41,17 @@ def test_isa_kernels_load_before_torch_and_compute_the_same_products():
     isa, vendor = _product(keep=False), _product(keep=True)
     assert isa["status"].startswith("isa"), isa["status"]
     assert vendor["status"] == "vendor default (PLANOPT_MKL_VENDOR=keep)"
-    # float32 sums of 111 terms in another order: equal to rounding, not bit for bit
-    np.testing.assert_allclose(isa["product"], vendor["product"], rtol=1e-5, atol=1e-4)
+    # other kernels: float32 sums of 512 terms blocked differently, so equal to rounding
+    # and not bit for bit (the same bits would mean the kernels did not change)
+    assert isa["product"] != vendor["product"]
+    np.testing.assert_allclose(isa["product"], vendor["product"], rtol=1e-4, atol=1e-3)
 
 
 @pytest.mark.parametrize("setting, expected", [
     ({"env": "keep"}, "vendor default (PLANOPT_MKL_VENDOR=keep)"),
     ({"vendor": "GenuineIntel"}, "vendor default (GenuineIntel CPU)"),
     ({"torch_first": True}, "vendor default (torch was imported first)"),
-    ({"library": "missing"}, "not built: scripts/setup.sh builds it with cc"),
+    ({"library": "missing"}, "not built: scripts/setup.sh builds it"),
 ])
 def test_nothing_is_loaded_where_it_does_not_apply(setting, expected, monkeypatch, tmp_path):
     monkeypatch.setattr(mkl_kernels.platform, "machine", lambda: "x86_64")
@@ -67,12 +69,59 @@ def test_nothing_is_loaded_where_it_does_not_apply(setting, expected, monkeypatc
     assert status.startswith("vendor default") and expected in status
 
 
-def test_resuming_on_other_kernels_warns(monkeypatch, capsys, tmp_path):
-    from learned.train import _warn_if_other_kernels
+def test_a_library_without_the_answer_is_not_counted_as_loaded(monkeypatch):
+    # any shared library loads; only one whose function says yes switches the kernels
+    libm = next((p for p in ("/lib/x86_64-linux-gnu/libm.so.6", "/usr/lib64/libm.so.6")
+                 if os.path.isfile(p)), None)
+    if libm is None:
+        pytest.skip("no libm at the usual paths")
+    monkeypatch.setattr(mkl_kernels.platform, "machine", lambda: "x86_64")
+    monkeypatch.setattr(mkl_kernels.sys, "platform", "linux")
+    monkeypatch.setattr(mkl_kernels, "cpu_vendor", lambda: "AuthenticAMD")
+    monkeypatch.setattr(mkl_kernels, "library_path", lambda: mkl_kernels.Path(libm))
+    monkeypatch.delenv("PLANOPT_MKL_VENDOR", raising=False)
+    monkeypatch.delitem(sys.modules, "torch", raising=False)
+    status = mkl_kernels._decide()
+    assert status.startswith("vendor default (libm.so.6"), status
 
-    monkeypatch.setattr(mkl_kernels, "_status", "vendor default (PLANOPT_MKL_VENDOR=keep)")
-    _warn_if_other_kernels("vendor default (GenuineIntel CPU)", tmp_path)
-    _warn_if_other_kernels(None, tmp_path)  # a run saved before the field existed
+
+def test_an_unknown_setting_is_an_input_error(monkeypatch):
+    from planopt.errors import InputError
+
+    monkeypatch.setenv("PLANOPT_MKL_VENDOR", "off")
+    with pytest.raises(InputError, match="the one value is 'keep'"):
+        mkl_kernels._decide()
+
+
+def test_resuming_on_other_kernels_warns_and_config_keeps_both(monkeypatch, capsys, tmp_path):
+    from learned.train import _warn_if_other_kernels, kernels_of
+
+    keep = "vendor default (PLANOPT_MKL_VENDOR=keep)"
+    monkeypatch.setattr(mkl_kernels, "_status", keep)
+    _warn_if_other_kernels([keep], tmp_path)
     assert capsys.readouterr().err == ""
-    _warn_if_other_kernels("isa (loaded libplanopt_mkl_cpu.so on an AMD CPU)", tmp_path)
-    assert "float rounding" in capsys.readouterr().err
+    for saved in (["isa (loaded libplanopt_mkl_cpu.so on an AMD CPU)"],
+                  ["vendor default (GenuineIntel CPU)"], kernels_of({})):
+        _warn_if_other_kernels(saved, tmp_path)
+        assert "float rounding" in capsys.readouterr().err
+    assert kernels_of({}) == ["unrecorded"] and kernels_of({"mkl_kernels": keep}) == [keep]
+
+
+def test_a_resumed_run_on_other_kernels_records_both(monkeypatch, tmp_path):
+    import json
+
+    pytest.importorskip("torch")
+    from learned.attsched import Config
+    from learned.train import train
+    from planopt.scenario import AssignWorldSpec
+
+    config = Config(episodes=8, n_envs=4, batch_size=16, buffer_size=200, learning_starts=16,
+                    update_every=2, eval_every=4, eval_episodes=2, checkpoint_every=4,
+                    actor_units=(8,), critic_units=(8,), encoder_units=4, query_units=4)
+    world = AssignWorldSpec(steps=4)
+    monkeypatch.setattr(mkl_kernels, "_status", "isa (as if)")
+    train(config, world, tmp_path, quiet=True, stop_after=1)
+    monkeypatch.setattr(mkl_kernels, "_status", "vendor default (as if)")
+    train(config, world, tmp_path, resume=True, quiet=True)
+    meta = json.loads((tmp_path / "config.json").read_text())
+    assert meta["mkl_kernels"] == ["isa (as if)", "vendor default (as if)"]

@@ -324,3 +324,31 @@ def test_the_buffers_stored_tasks_are_the_schedulers_inputs_and_old_resumes_get_
     again.load_training_state(state)
     for key in ("tasks", "next_tasks"):
         assert torch.equal(again.buffer.data[key][:size], data[key][:size])
+
+
+@pytest.mark.parametrize("loss", ["paper", "cost", "optimal"])
+def test_the_batchs_scheduler_logits_still_hold_after_the_critic_and_actor_steps(loss):
+    # the actor step and the scheduler's first step share one forward pass of the
+    # scheduler: valid while the steps between leave the scheduler as it was
+    env = JobShopEnv(WORLD, batch=4)
+    learner = Learner(tiny("att-sched", scheduler_loss=loss, scheduler_steps=2,
+                           learning_starts=10 ** 6), Dims.of_env(env))
+    collect_iteration(learner, env, 0, 0, UpdateStats())
+    batch = learner.sample_batch()
+    learner._critic_step(batch)
+    learner._actor_step(batch)
+    assert torch.equal(batch["logits"], learner.scheduler.logits(*batch["split"][:2]))
+    stats = UpdateStats()
+    learner.update(stats)
+    assert np.isfinite(stats.scheduler_loss)
+
+
+def test_a_maddpg_resume_of_older_code_without_robot_rewards_loads():
+    env = JobShopEnv(WORLD, batch=4)
+    learner = Learner(tiny("maddpg", learning_starts=10 ** 6), Dims.of_env(env))
+    collect_iteration(learner, env, 0, 0, UpdateStats())
+    state = learner.training_state()
+    del state["buffer"]["data"]["robot_reward"]
+    again = Learner(tiny("maddpg"), Dims.of_env(env))
+    again.load_training_state(state)
+    assert torch.equal(again.buffer.data["obs"], learner.buffer.data["obs"])
