@@ -200,9 +200,7 @@ def test_packaged_suites_validate():
 
 
 def test_report_help_and_options_before_the_suite(capsys):
-    with pytest.raises(SystemExit) as done:
-        main(["report", "--help"])
-    assert done.value.code == 0
+    assert main(["report", "--help"]) == 0  # argparse's exit 0, through exit_code's flush
     assert "--backend {local,ray}" in capsys.readouterr().out
 
 
