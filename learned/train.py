@@ -147,7 +147,8 @@ class _Run:
         self.started, self.cpu_started = time.perf_counter(), time.process_time()
 
     def _kernels(self, resume: bool) -> list[str]:
-        """config.json's ``mkl_kernels``: the saved run's, and this process's if they differ."""
+        """config.json's ``mkl_kernels``: the saved run's, and this process's if they differ
+        (a resume on other kernels also warns)."""
         from learned.mkl_kernels import use_isa_kernels
 
         now = use_isa_kernels()
@@ -157,6 +158,7 @@ class _Run:
             saved = kernels_of(json.loads((self.out / "config.json").read_text()))
         except (OSError, ValueError):
             saved = ["unrecorded"]
+        _warn_if_other_kernels(saved, self.out)
         return saved if saved[-1] == now else [*saved, now]
 
     def wall(self) -> float:
@@ -431,15 +433,16 @@ def training_estimate(config, world):
 
 
 def _saved_run(out: Path):
-    """(Config, world) of the run in ``out`` from its config.json; a missing or damaged
-    file is an InputError that says how to start afresh."""
+    """(Config, world, command) of the run in ``out`` from its config.json; a missing or
+    damaged file is an InputError that says how to start afresh."""
     from learned.attsched import Config
     from planopt.errors import InputError
     from planopt.scenario import AssignWorldSpec
 
     try:
         saved = json.loads((out / "config.json").read_text())
-        return Config.from_dict(saved["config"]), AssignWorldSpec.model_validate(saved["world"])
+        return (Config.from_dict(saved["config"]), AssignWorldSpec.model_validate(saved["world"]),
+                saved.get("command"))
     except (OSError, ValueError, KeyError, TypeError) as exc:  # pydantic's error is a ValueError
         raise InputError(f"{out}/config.json cannot be read ({type(exc).__name__}); the run"
                          " cannot be resumed: pass --force to start afresh",
@@ -453,7 +456,7 @@ def _resume(algorithm: str, args, out: Path):
 
     if not (out / "resume.pt").is_file():
         raise InputError(f"no run to resume in {out} (resume.pt missing)", field="--resume")
-    config, world = _saved_run(out)
+    config, world, command = _saved_run(out)
     given = {k for k in ("config", "scenario", "episodes") if getattr(args, k)}
     if given or args.set:
         raise InputError("--resume continues the saved run with its own config; drop"
@@ -463,9 +466,7 @@ def _resume(algorithm: str, args, out: Path):
                          f" planopt train {config.algorithm}", field="--resume")
     if args.seed is not None and args.seed != config.seed:
         raise InputError(f"the run in {out} has seed {config.seed}", field="--seed")
-    meta = json.loads((out / "config.json").read_text())
-    _warn_if_other_kernels(kernels_of(meta), out)
-    return config, world, meta.get("command")
+    return config, world, command
 
 
 def kernels_of(meta: dict[str, Any]) -> list[str]:
