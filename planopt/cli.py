@@ -216,6 +216,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="verb", required=True, metavar="VERB")
     _add_solve(sub)
     _add_others(sub)
+    for verb_parser in sub.choices.values():  # an unknown option is the verb's error
+        verb_parser.set_defaults(verb_parser=verb_parser)
     return parser
 
 
@@ -314,7 +316,7 @@ def _run(parser: argparse.ArgumentParser, argv: list[str] | None) -> int | None:
     args, extra = parser.parse_known_args(argv)
     if extra:
         if not hasattr(args, "rest"):
-            parser.error(f"unrecognized arguments: {' '.join(extra)}")
+            args.verb_parser.error(f"unrecognized arguments: {' '.join(extra)}")
         args.rest = extra + list(args.rest)
     return args.func(args)
 

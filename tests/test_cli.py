@@ -50,6 +50,18 @@ def test_unknown_solver_option_and_flag_errors(tmp_path, capsys):
     assert "solver.options" in err and "depth" in err and "Traceback" not in err
 
 
+def test_unknown_flag_is_the_verbs_error_with_its_usage(capsys):
+    import pytest
+
+    for argv, verb in ((["solve", "--bogus"], "solve"), (["validate", "a", "b"], "validate")):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2
+        err = capsys.readouterr().err
+        assert f"usage: planopt {verb}" in err
+        assert f"planopt {verb}: error: unrecognized arguments" in err
+
+
 def test_solvers_lists_registered(capsys):
     assert main(["solvers"]) == 0
     out = capsys.readouterr().out

@@ -84,9 +84,8 @@ def check_report_folder(out: Path, suite_name: str, force: bool) -> None:
                      " this report there", field="--out")
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(argv)
+def _check_args(args: argparse.Namespace) -> None:
+    """The option checks argparse cannot make (they depend on the backend)."""
     top = max_jobs(args.backend)
     if not 1 <= args.jobs <= top:
         raise InputError(f"must be 1 to {top}, got {args.jobs}"
@@ -96,6 +95,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.address and args.backend != "ray":
         raise InputError("--address needs --backend ray", field="--address")
 
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(argv)
+    _check_args(args)
     from planopt.report.compose import RunInfo, build
     from planopt.report.document import to_markdown
     from planopt.report.html import to_html
