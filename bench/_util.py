@@ -34,7 +34,8 @@ def print_table(title: str, header: list[str], rows: list[list[str]]) -> None:
 
     table = Table(title=title)
     for i, h in enumerate(header):
-        table.add_column(h, justify="left" if i == 0 else "right")
+        # fold, not "…": a narrow terminal or a pipe (80 columns) must not cut a label
+        table.add_column(h, justify="left" if i == 0 else "right", overflow="fold")
     for row in rows:
         table.add_row(*row)
     stdout_console().print(table)

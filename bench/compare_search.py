@@ -138,8 +138,11 @@ def main(argv=None) -> None:
     title = (f"{Path(args.scenario).name}, seeds {seeds.start}-{seeds.stop - 1}"
              + (f", sensor-noise streams {streams}" if streams != [0] else "")
              + (f", overrides {overrides}" if overrides else ""))
-    print_table(title, ["solver", "captured (mean ± 95% CI)", "false alarms", "coverage",
-                        "captured − base (paired)", "false alarms − base"], rows)
+    header = ["solver", "captured (mean ± 95% CI)", "false alarms", "coverage",
+              "captured − base (paired)", "false alarms − base"]
+    if not any(row[4] for row in rows):  # nothing paired (no --variant, no --paired-with)
+        header, rows = header[:4], [row[:4] for row in rows]
+    print_table(title, header, rows)
     if args.paired_with is not None:
         print(f"base: a variant's own solver's run; a solver's run, {args.paired_with}'s")
     for v in variants:

@@ -61,11 +61,16 @@ def _parse(argv) -> argparse.Namespace:
     parser = ArgumentParser(prog="planopt bench milp_vs_greedy",
                             description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=10, help=SEED_HELP + " (default 10)")
-    parser.add_argument("--steps", type=int, default=200)
-    parser.add_argument("--time-limit", type=float, default=2.0)
-    parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--first-seed", type=int, default=0)
-    parser.add_argument("--horizon", type=int, default=4)
+    parser.add_argument("--steps", type=int, default=200,
+                        help="episode length, steps (default 200)")
+    parser.add_argument("--time-limit", type=float, default=2.0,
+                        help="milp's limit per decision, seconds, >= 0.01 (default 2)")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="CP-SAT workers for milp (default 1)")
+    parser.add_argument("--first-seed", type=int, default=0,
+                        help="seeds first-seed .. first-seed + seeds - 1 (default 0)")
+    parser.add_argument("--horizon", type=int, default=4,
+                        help="H, window steps of both planners (default 4)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="scenario override, e.g. objective.mode=paper")
     args = parser.parse_args(argv)
@@ -106,7 +111,8 @@ def one_seed(seed: int, args: argparse.Namespace, extra: dict) -> dict:
 
 
 def _summary(rows: list[dict], args: argparse.Namespace) -> None:
-    print(f"\nover {len(rows)} seeds x {args.steps} steps (default scenario, H ="
+    scenario = "default scenario" + (f", --set {' '.join(args.set)}" if args.set else "")
+    print(f"\nover {len(rows)} seeds x {args.steps} steps ({scenario}, H ="
           f" {args.horizon}, milp time limit {args.time_limit} s, {args.workers} worker(s));"
           " mean ± 95% CI")
     print(f"  targets captured   milp {_ci([r['milp_captured'] for r in rows])}"

@@ -138,10 +138,13 @@ def _init_worker() -> None:
 
 
 def _parse(argv) -> argparse.Namespace:
-    parser = ArgumentParser(prog="planopt bench search_headroom")
-    parser.add_argument("--scenario", default=str(DEFAULT_SCENARIO))
+    parser = ArgumentParser(prog="planopt bench search_headroom",
+                            description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenario", default=str(DEFAULT_SCENARIO),
+                        help="a uav_search scenario file (default: the packaged one)")
     parser.add_argument("--seeds", type=int, default=30, help=SEED_HELP + " (default 30)")
-    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--first-seed", type=int, default=0,
+                        help="seeds first-seed .. first-seed + seeds - 1 (default 0)")
     parser.add_argument("--mass", type=float, default=0.3,
                         help="expected targets of a suspect told at a true cell")
     parser.add_argument("--track-steps", type=float, default=np.inf,
@@ -150,8 +153,9 @@ def _parse(argv) -> argparse.Namespace:
     parser.add_argument("--probes", default=None, metavar="K,K",
                         help="indices into the probes to fly, 1-6 (default: all; the planner "
                              "as it is, 0, is always flown as the base)")
-    parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--jobs", type=int, default=2, help="processes (default 2)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="scenario override, e.g. world.map.prior=0.5 (repeatable)")
     args = parser.parse_args(argv)
     check_seeds(args.seeds, args.first_seed, args.jobs)
     require_at_least(0, track_steps=args.track_steps)

@@ -98,10 +98,14 @@ def _report(suite: str, rows: list[dict], solvers: tuple[str, ...], scenario, *,
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = ArgumentParser(prog="planopt bench window")
-    parser.add_argument("--suite", choices=("default", "large", "both"), default="both")
-    parser.add_argument("--windows", type=int, default=20)
-    parser.add_argument("--workers", type=int, default=1, help="CP-SAT workers for milp")
+    parser = ArgumentParser(prog="planopt bench window", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--suite", choices=("default", "large", "both"), default="both",
+                        help="default: 8 UAVs on 50x50 at H = 5, 1 s; large: 16 UAVs on"
+                             " 100x100 at H = 6, 10 s; both (the default)")
+    parser.add_argument("--windows", type=int, default=20,
+                        help="windows per suite, spread along a greedy episode (default 20)")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="CP-SAT workers for milp (default 1)")
     parser.add_argument("--time-limit", type=float, help="override the suites' limits (s)")
     parser.add_argument("--solvers", default=",".join(SOLVERS),
                         help="comma-separated, from milp,lp,qp,greedy (milp is required)")

@@ -62,7 +62,7 @@ def _decide() -> str:
 
         raise InputError(f"{setting!r} is not a setting: the one value is 'keep' (oneMKL's"
                          " own kernels); unset it for the instruction-set kernels",
-                         field="PLANOPT_MKL_VENDOR")
+                         source="environment variable PLANOPT_MKL_VENDOR")
     if setting == "keep":
         return "vendor default (PLANOPT_MKL_VENDOR=keep)"
     if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):

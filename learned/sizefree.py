@@ -14,6 +14,7 @@ Markov networks, the loss of a structured SVM). torch only; trained by
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -43,6 +44,9 @@ class SizeFreeConfig:
     hidden: int = 64
     layers: int = 3
     lr: float = 3e-3
+    threads: int = 1
+    """torch.set_num_threads for training: these products are small, and torch's default
+    (one thread per core) on a machine whose other core is busy ran 20x slower."""
 
 
 def pair_features(robots: np.ndarray, tasks: np.ndarray, priority: np.ndarray,
@@ -120,7 +124,8 @@ def hinge(torch, scorer, shop) -> object:
 
 def train(config: SizeFreeConfig, out: Path, quiet: bool = False, command: str = "") -> dict:
     """Train and write ``out/policy.pt``; returns the last logged figures."""
-    torch = require_torch("solver.name")
+    torch = require_torch("train")
+    torch.set_num_threads(config.threads)
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     scorer = make_scorer(config)
@@ -155,6 +160,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     parser.add_argument("--steps", type=int, default=SizeFreeConfig.steps,
                         help=f"training steps, 1..1000000 (default: {SizeFreeConfig.steps})")
+    parser.add_argument("--threads", type=int, default=SizeFreeConfig.threads,
+                        help="torch threads, 1..the machine's cores (default: 1)")
     parser.add_argument("--quiet", action="store_true", help="no progress or summary")
     args = parser.parse_args(argv)
     if args.out is None:
@@ -166,13 +173,16 @@ def main(argv: list[str]) -> int:
         raise InputError(f"--steps must be 1..1000000, got {args.steps}", field="--steps")
     if not 0 <= args.seed < 2 ** 32:
         raise InputError(f"must be 0 .. 2**32 - 1, got {args.seed}", field="--seed")
+    if not 1 <= args.threads <= (os.cpu_count() or 1):
+        raise InputError(f"must be 1..{os.cpu_count() or 1} (this machine's cores), got"
+                         f" {args.threads}", field="--threads")
     out = Path(args.out)
     check_folder(out, "--out")  # before training: a read-only place fails now, not at the end
     try:  # made now, exclusively: a second run into the same folder stops here
         out.mkdir(parents=True)
     except FileExistsError:
         raise InputError(f"{out} exists; give a new folder", field="--out") from None
-    config = SizeFreeConfig(seed=args.seed, steps=args.steps)
+    config = SizeFreeConfig(seed=args.seed, steps=args.steps, threads=args.threads)
     command = "planopt train size-free " + " ".join(argv)
     try:
         figures = train(config, out, quiet=args.quiet, command=command)

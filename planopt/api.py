@@ -70,8 +70,9 @@ def _schema_checked(scenario: ScenarioLike, overrides: Overrides,
 
 def load(scenario: ScenarioLike = None, *, overrides: Overrides = None,
          source: str | None = None) -> Scenario:
-    """A scenario checked by the schema, then by its model (e.g. trapped UAV starts), then
-    by its solver (name and options); raises one InputError listing every problem.
+    """A scenario checked by the schema, then by its model (e.g. trapped UAV starts) and its
+    solver (name and options); raises one InputError listing every problem of the first
+    stage that fails (the model's checks need a scenario the schema accepted).
 
     ``scenario``: a YAML path, a mapping as read from YAML, a Scenario, or None (the
     packaged default). ``overrides``: dotted fields, e.g. ``{"solver.name": "milp"}``, or

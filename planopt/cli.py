@@ -250,7 +250,7 @@ def _add_solve(sub) -> None:
 
 def _add_others(sub) -> None:
     validate = sub.add_parser(
-        "validate", help="check a scenario file, list every problem",
+        "validate", help="check a scenario file, list its problems",
         description="Check a scenario file against the schema and its solver (options, a"
                     " learned checkpoint's shop size) without running it; exit 2 naming the"
                     " file and every field at fault. `planopt report` checks a whole"
@@ -262,7 +262,8 @@ def _add_others(sub) -> None:
     solvers = sub.add_parser("solvers", help="list registered solvers",
                              description="List the registered solvers: name, category"
                                          " (exact, relaxed, heuristic, learned, reference),"
-                                         " model, options with their types and defaults.")
+                                         " model and what each is; --json adds every"
+                                         " option with its type and default.")
     solvers.add_argument("--json", action="store_true",
                          help="print a JSON list (name, category, model, target, summary,"
                               " options: {name: {type, default}})")
@@ -273,7 +274,8 @@ def _add_others(sub) -> None:
                            description=f"Train a learned policy: one of {names}. Each has"
                                        " its own options: `planopt train NAME --help`.")
     train.add_argument("algorithm", help=f"one of {names}")
-    train.add_argument("rest", nargs=argparse.REMAINDER)
+    train.add_argument("rest", nargs=argparse.REMAINDER, metavar="...",
+                       help="the algorithm's own options (`planopt train NAME --help`)")
     train.set_defaults(func=cmd_train)
 
     report = sub.add_parser("report", help="run a suite of scenarios x solvers x seeds",
@@ -288,7 +290,8 @@ def _add_others(sub) -> None:
                                        " --help`. With no name every benchmark runs in turn,"
                                        " which takes a long time.")
     bench.add_argument("name", nargs="?", help="one benchmark (default: all, in turn)")
-    bench.add_argument("rest", nargs=argparse.REMAINDER, help="passed to the benchmark")
+    bench.add_argument("rest", nargs=argparse.REMAINDER, metavar="...",
+                       help="the benchmark's own options (`planopt bench NAME --help`)")
     bench.set_defaults(func=cmd_bench)
 
 

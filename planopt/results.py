@@ -97,7 +97,7 @@ class Result:
     trace: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     def to_json(self) -> dict[str, Any]:
-        """The planopt.result/3 record (README, "Result JSON")."""
+        """The planopt.result/3 record (docs/design.md §2.3)."""
         return {"schema": SCHEMA, "planopt_version": __version__, "kind": self.model,
                 "scenario": self.scenario,
                 "solver": {"name": self.solver.name, "category": self.solver.category,

@@ -231,15 +231,16 @@ def check_options(name: str, options: dict[str, Any] | None, model: str | None =
 
     schema = option_schema(solver_class(name, model))
     options = dict(options or {})
-    unknown = [k for k in options if k not in schema.model_fields]
-    if unknown:
-        raise InputError(f"unknown option {unknown[0]!r} for solver {name!r}; allowed: "
-                         f"{', '.join(schema.model_fields) or '(none)'}", field=field)
-    try:
-        checked = schema.model_validate(options)
+    allowed = ", ".join(schema.model_fields) or "(none)"
+    problems = [(field, f"unknown option {k!r} for solver {name!r}; allowed: {allowed}")
+                for k in options if k not in schema.model_fields]
+    known = {k: v for k, v in options.items() if k in schema.model_fields}
+    try:  # the known options are checked too, so one error lists every problem
+        checked = schema.model_validate(known)
     except ValidationError as exc:
-        raise InputError("", problems=[(f"{field}.{path}", message) for path, message
-                                       in pydantic_problems(exc)]) from None
+        problems += [(f"{field}.{path}", message) for path, message in pydantic_problems(exc)]
+    if problems:
+        raise InputError("", problems=problems)
     return {k: getattr(checked, k) for k in options}
 
 

@@ -76,6 +76,16 @@ def test_solver_options_are_checked_against_the_constructors_schema(options, fie
     assert got_field == field and words in message
 
 
+def test_unknown_and_badly_typed_options_are_listed_together():
+    with pytest.raises(InputError) as caught:
+        planopt.load(SMALL, overrides={"solver.name": "qp", "solver.options":
+                                       {"epss": 1e-3, "verbose": 1, "foo": 2}})
+    listed = [(field, message.split(";")[0]) for field, message in caught.value.problems]
+    assert listed == [("solver.options", "unknown option 'epss' for solver 'qp'"),
+                      ("solver.options", "unknown option 'foo' for solver 'qp'"),
+                      ("solver.options.verbose", "Input should be a valid boolean (got 1)")]
+
+
 def test_a_name_two_models_share_is_found_by_model():
     from planopt.solvers import solver_class
 

@@ -46,7 +46,8 @@ class _Tally:
     needing: np.ndarray                      # (B, m) bool
     first_cost: np.ndarray = field(init=False)
     first_gap: np.ndarray = field(init=False)
-    optimal_hits: np.ndarray = field(init=False)
+    optimal_hits: np.ndarray = field(init=False)  # (B,) among the decisions with a task
+    decided: np.ndarray = field(init=False)  # (B,) decisions with at least one task
     rounds: int = 0
     rewards: np.ndarray = field(init=False)  # (T, B)
     totals: dict[str, np.ndarray] = field(init=False)
@@ -54,18 +55,23 @@ class _Tally:
 
     def __post_init__(self) -> None:
         b = self.episodes
-        self.first_cost, self.first_gap, self.optimal_hits = (np.zeros(b) for _ in range(3))
+        self.first_cost, self.first_gap, self.optimal_hits, self.decided = (
+            np.zeros(b) for _ in range(4))
         self.rewards = np.zeros((self.steps, b))
         self.totals = {k: np.zeros(b) for k in ("distance", "machine_contacts", "collisions",
                                                  "obstacle_contacts")}
         self.served_at = np.full(self.needing.shape, float(self.steps))
 
     def record_decision(self, e: int, t: int, objective: float, best: float,
-                        optimal: bool | None = None) -> None:
+                        optimal: bool | None = None, tasks: int = 1) -> None:
         """``best``: the optimum (or, in sequence, the LP bound) the gap is taken against;
-        ``optimal``: whether the decision counts as optimal (default: its gap is 0)."""
+        ``optimal``: whether the decision counts as optimal (default: its gap is 0);
+        ``tasks``: the decision's tasks. One with none is optimal whatever the solver, so
+        it does not count towards the optimal rate."""
         gap = (objective - best) / max(abs(best), 1e-9)
-        self.optimal_hits[e] += gap <= OPTIMAL_TOLERANCE if optimal is None else optimal
+        if tasks > 0:
+            self.decided[e] += 1
+            self.optimal_hits[e] += gap <= OPTIMAL_TOLERANCE if optimal is None else optimal
         if t == 0:
             self.first_cost[e], self.first_gap[e] = objective, gap
 
@@ -81,7 +87,9 @@ class _Tally:
             "episode_return": self.rewards.sum(axis=0),
             "assignment_cost": self.first_cost,
             "assignment_gap": self.first_gap,
-            "optimal_assignment_rate": self.optimal_hits / self.rounds,
+            # an episode with nothing to decide had every decision optimal: 1
+            "optimal_assignment_rate": np.where(
+                self.decided > 0, self.optimal_hits / np.maximum(self.decided, 1), 1.0),
             "service_time": np.sum(np.where(self.needing, priority * self.served_at, 0.0),
                                    axis=1),
             "distance_travelled": self.totals["distance"],
@@ -111,11 +119,13 @@ def _assign_round(solver: Solver, env: JobShopEnv, t: int, time_limit: float, ta
             reference = (decision.info or {}).get("lp_bound")
             tally.record_decision(e, t, decision.objective,
                                   reference_bound(problem) if reference is None else reference,
-                                  optimal=decision.status == "optimal")
+                                  optimal=decision.status == "optimal",
+                                  tasks=problem.n_tasks)
         else:
             decision = solver.plan(problem)
             tally.record_decision(e, t, decision.objective,
-                                  problem.cost(hungarian_assignment(problem)))
+                                  problem.cost(hungarian_assignment(problem)),
+                                  tasks=problem.n_tasks)
         decisions.append(DecisionRecord.of(decision, t, episode=e))
         plans.append(decision.plan)
         tracker.advance(1)

@@ -184,3 +184,14 @@ def test_qroute_bound_is_below_the_heuristic_on_a_larger_instance():
     heuristic = heuristic_routes(problem, 0.3)
     bound = qroute_bound(problem, upper=heuristic.objective, levels=500, iterations=60)
     assert lp_bound(problem) * 0.9 <= bound <= heuristic.objective
+
+
+def test_decisions_with_nothing_left_to_serve_do_not_count_as_proven_optimal():
+    import planopt
+    from planopt.scenario import SCENARIO_DIR
+
+    scenario = planopt.load(SCENARIO_DIR / "jobshop_aisles.yaml", overrides={"episodes": 2})
+    result = planopt.solve(scenario)  # hungarian rounds: heuristic, no bound
+    statuses = {d.status for d in result.decisions}
+    assert statuses == {"heuristic", "optimal"}  # 'optimal': the rounds after all served
+    assert result.metrics.optimal_assignment_rate == 0.0

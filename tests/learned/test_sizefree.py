@@ -77,3 +77,24 @@ def test_it_follows_the_problems_travel_distances_where_given():
     travel = np.array([[3.0, 1.2], [1.2, 3.0]])
     problem = AssignmentProblem(robots, machines, [True, True], [0.5, 0.5], travel=travel)
     assert SizeFreeSolver().plan(problem).plan == hungarian_assignment(problem) == [1, 0]
+
+
+def test_training_runs_on_the_threads_asked_and_refuses_more_than_the_cores(tmp_path):
+    import os
+
+    import torch
+
+    from learned.sizefree import main
+
+    with pytest.raises(InputError, match="--threads"):
+        main(["--out", str(tmp_path / "a"), "--steps", "1", "--threads",
+              str((os.cpu_count() or 1) + 1), "--quiet"])
+    before = torch.get_num_threads()
+    try:
+        assert main(["--out", str(tmp_path / "b"), "--steps", "1", "--threads", "1",
+                     "--quiet"]) == 0
+        assert torch.get_num_threads() == 1
+        saved = torch.load(tmp_path / "b" / "policy.pt", weights_only=False)
+        assert saved["config"]["threads"] == 1
+    finally:
+        torch.set_num_threads(before)
