@@ -117,8 +117,11 @@ class _LearnedSolver:
 
     def check(self, problem) -> None:
         """Refuse a shop this checkpoint was not trained for (``planopt validate`` calls it
-        on the first decision, so it refuses what ``solve`` would)."""
+        on the first decision, so it refuses what ``solve`` would): the trained actors
+        read exactly the tasks they were trained on."""
         self._check(problem.n_robots, problem.machine_pos.shape[0], problem.n_tasks)
+        if self.act is not None and problem.n_tasks != self.dims.tasks:
+            self._refuse(problem.n_robots, problem.machine_pos.shape[0], problem.n_tasks)
 
     def _refuse(self, n: int, m: int, tasks: int) -> None:
         d = self.dims
@@ -146,6 +149,9 @@ class _LearnedSolver:
         if self._learner.scheduler is None:
             return problem.decision([-1] * problem.n_robots, "heuristic", started,
                                     info={"note": "plain MADDPG assigns no tasks"})
+        if problem.n_tasks == 0:  # nothing needs material: the empty plan is the optimum
+            return problem.decision([-1] * problem.n_robots, "optimal", started,
+                                    bound="objective", info={"note": "no task"})
         torch = self._torch
         robots = torch.tensor(problem.robot_pos, dtype=torch.float32)[None]
         tasks = torch.as_tensor(np.concatenate(

@@ -552,6 +552,12 @@ def main(algorithm: str, argv: list[str]) -> int:
             raise InputError(f"a {scenario.kind} scenario; training needs robot_assignment",
                              source=args.scenario, field="kind")
         world = scenario.world
+        from planopt.assign.instances import needing_count
+
+        if algorithm == "att-sched" and needing_count(world) == 0:
+            raise InputError("no machine needs material: the scheduler has no task to"
+                             " learn; give at least 1 needing machine", source=args.scenario,
+                             field="world.machines")
     else:
         world = AssignWorldSpec()
     from planopt.results import check_folder

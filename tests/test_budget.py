@@ -31,6 +31,10 @@ SHOP = {"kind": "robot_assignment"}
     ({**SHOP, "episodes": 10, "world": {"robots": 10, "cost": "path", "machines": {
         "layout": "random", "count": 10000, "needing": 3}},
       "solver": {"controller": "path"}}, "world.grid"),
+    # serving in sequence, the routing LP bound of every decision (every solver pays it)
+    ({**SHOP, "episodes": 1, "world": {"robots": 100, "serve": "sequence", "machines": {
+        "layout": "random", "count": 3000, "needing": 3000}}, "solver": {"name": "lp"}},
+     "world.machines"),
     ({**SHOP, "world": {"grid": 0.01, "cost": "path", "machines": {
         "layout": "random", "count": 50, "needing": 50}}, "episodes": 20000}, "world.grid"),
 ])

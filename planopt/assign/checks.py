@@ -27,10 +27,22 @@ SECONDS_PER_PATH_STEP = 5e-4
 RVO_CANDIDATES = 82
 SECONDS_PER_BETWEEN_PAIR = 1e-7  # task-to-task distances, per (decision, task pair)
 SECONDS_PER_SERVICE_PAIR = 2e-8  # choosing service points, per (machine pair x angle)
+# Serving in sequence, every decision's gap is taken to the routing LP bound (HiGHS), which
+# every solver pays: about n x k x LP_LEVELS columns, solved in about this many seconds per
+# (column x task) and holding this many bytes per column (measured 2026-12-20: 10 robots x
+# 500 tasks, 444,000 columns, 31 s, 0.58 GB; 20 x 100, 121,000 columns, 1.0 s).
+LP_LEVELS = 100
+SECONDS_PER_LP_COLUMN_TASK = 1.2e-7
+BYTES_PER_LP_COLUMN = 1000.0
+# milp's circuit model: k^2 + 2nk arcs, each a CP-SAT literal with two enforced constraints,
+# built in Python before the solver's time limit starts
+BYTES_PER_ARC = 1000.0
+SECONDS_PER_ARC = 1e-5
 
 
 def estimate(scenario: RobotAssignmentScenario, category: str = "heuristic") -> Estimate:
-    """Peak memory and run time of the batched episodes."""
+    """Peak memory and run time of the batched episodes; each names the field of its
+    largest part."""
     world = scenario.world
     b, steps = scenario.episodes, world.steps
     n, m = world.robot_count, machine_count(world)
@@ -44,36 +56,51 @@ def estimate(scenario: RobotAssignmentScenario, category: str = "heuristic") -> 
     decide_s = b * rounds * (n * max(tasks, 1) * SECONDS_PER_DECISION_PAIR
                              + SECONDS_PER_DECISION)
     floor_bytes, floor_s = _floor_cost(scenario)
-    if world.serve == "sequence" and scenario.solver.name == "routing" and tasks:
-        # guided local search runs until its time limit, every decision
-        searched = b * rounds * scenario.solver.time_limit
-        if searched > steps * step_s + decide_s + floor_s:
-            return Estimate(
-                bytes=state + kept + decisions + floor_bytes + 200e6,
-                memory_field="episodes", memory_detail=f"{b:,} episodes",
-                seconds=SECONDS_PER_RUN + steps * step_s + decide_s + floor_s + searched,
-                time_field="solver.time_limit", time_detail=f"{b * rounds:,} routing"
-                f" decisions of {scenario.solver.time_limit:g} s each")
-    if floor_s > steps * step_s + decide_s:
-        return Estimate(
-            bytes=state + kept + decisions + floor_bytes + 200e6,
-            memory_field="world.grid", memory_detail=f"path grids of {m:,} machines at"
-            f" resolution {world.grid:g}, {b:,} episodes",
-            seconds=SECONDS_PER_RUN + steps * step_s + decide_s + floor_s,
-            time_field="world.grid", time_detail=f"shortest paths to {m:,} machines and the"
-            f" path controller for {n:,} robots, {b:,} episodes x {steps:,} steps")
+    sequence_bytes, sequence_s = _sequence_cost(scenario)
+    searched = (b * rounds * scenario.solver.time_limit  # guided local search: to its limit
+                if world.serve == "sequence" and scenario.solver.name == "routing" and tasks
+                else 0.0)
     # the batch multiplies everything; robots x entities drive the per-episode state
-    memory_field = "episodes" if state < kept + decisions else (
-        "world.robots" if n >= m else "world.machines")
-    return Estimate(
-        bytes=state + kept + decisions + floor_bytes + 200e6,
-        memory_field=memory_field,
-        memory_detail=f"{b:,} episodes x {n:,} robots x {n + m:,} robots and machines,"
-                      f" {steps + 1:,} steps kept",
-        seconds=SECONDS_PER_RUN + steps * step_s + decide_s + floor_s,
-        time_field="world.steps" if steps * step_s >= decide_s else "episodes",
-        time_detail=f"{b:,} episodes x {steps:,} steps x {pairs:,} robot pairs,"
-                    f" {b * rounds:,} assignments")
+    memory = max((floor_bytes, "world.grid", f"path grids of {m:,} machines at resolution"
+                  f" {world.grid:g}, {b:,} episodes"),
+                 (sequence_bytes, "world.machines", f"the routing LP bound of {n:,} robots x"
+                  f" {tasks:,} tasks at every decision"),
+                 (state + kept + decisions, "episodes" if state < kept + decisions else (
+                     "world.robots" if n >= m else "world.machines"),
+                  f"{b:,} episodes x {n:,} robots x {n + m:,} robots and machines,"
+                  f" {steps + 1:,} steps kept"), key=lambda part: part[0])
+    time = max((steps * step_s + decide_s, "world.steps" if steps * step_s >= decide_s
+                else "episodes", f"{b:,} episodes x {steps:,} steps x {pairs:,} robot pairs,"
+                f" {b * rounds:,} assignments"),
+               (floor_s, "world.grid", f"shortest paths to {m:,} machines and the path"
+                f" controller for {n:,} robots, {b:,} episodes x {steps:,} steps"),
+               (sequence_s, "world.machines", f"{b * rounds:,} routing LP bounds of {n:,}"
+                f" robots x {tasks:,} tasks (every solver's gap is taken to it)"),
+               (searched, "solver.time_limit", f"{b * rounds:,} routing decisions of"
+                f" {scenario.solver.time_limit:g} s each"), key=lambda part: part[0])
+    return Estimate(bytes=state + kept + decisions + max(floor_bytes, sequence_bytes) + 200e6,
+                    memory_field=memory[1], memory_detail=memory[2],
+                    seconds=SECONDS_PER_RUN + steps * step_s + decide_s + floor_s
+                    + sequence_s + searched,
+                    time_field=time[1], time_detail=time[2])
+
+
+def _sequence_cost(scenario: RobotAssignmentScenario) -> tuple[float, float]:
+    """(bytes, seconds) of serving in sequence beyond the decisions' own: the routing LP
+    bound of every decision, and milp's circuit model (0, 0 serving once)."""
+    world = scenario.world
+    if world.serve != "sequence":
+        return 0.0, 0.0
+    n, tasks = world.robot_count, needing_count(world)
+    rounds = len(decision_steps(world.steps, scenario.solver.reassign_every))
+    columns = n * tasks * LP_LEVELS
+    memory = columns * BYTES_PER_LP_COLUMN
+    seconds = scenario.episodes * rounds * columns * tasks * SECONDS_PER_LP_COLUMN_TASK
+    if scenario.solver.name == "milp":
+        arcs = tasks * tasks + 2 * n * tasks
+        memory = max(memory, arcs * BYTES_PER_ARC)
+        seconds += scenario.episodes * rounds * arcs * SECONDS_PER_ARC
+    return memory, seconds
 
 
 def _floor_cost(scenario: RobotAssignmentScenario) -> tuple[float, float]:

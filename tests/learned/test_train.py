@@ -175,6 +175,29 @@ def test_validate_refuses_a_shop_the_checkpoint_was_not_trained_for(tmp_path, ca
     assert "trained for 3 robots" in err and "this scenario has 4" in err, err
 
 
+NOTHING_NEEDED = ("kind: robot_assignment\nepisodes: 2\nworld: {steps: 4, robots: 3, machines:"
+                  " {layout: rows, rows: 2, cols: 3, needing: 0}}\nsolver: {name: att-sched}\n")
+
+
+def test_a_shop_where_nothing_needs_material(tmp_path, capsys):
+    import planopt
+    from planopt.cli import main
+
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(NOTHING_NEEDED)
+    # the trained actors read the 3 tasks they were trained on: refused up front
+    assert main(["validate", str(scenario)]) == 2
+    assert "this scenario has 3, 6, 0" in capsys.readouterr().err
+    # the learned assignment alone: nothing to assign, which is optimal
+    result = planopt.solve(scenario, options={"actor": "controller"})
+    assert {d.status for d in result.decisions} == {"optimal"}
+    assert all(d.plan == [-1, -1, -1] for d in result.decisions)
+    assert main(["train", "att-sched", "--scenario", str(scenario), "--episodes", "4",
+                 "--out", str(tmp_path / "run"), "--quiet"]) == 2
+    assert "no machine needs material" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()
+
+
 def test_solver_classes_load_without_torch():
     code = ("import sys; from planopt.solvers import solver_info;"
             " [solver_info(n) for n in ('att-sched', 'maddpg')];"
