@@ -59,6 +59,9 @@ Overrides = Mapping[str, Any] | Callable[[str | None], Mapping[str, Any]] | None
 def _schema_checked(scenario: ScenarioLike, overrides: Overrides,
                     source: str | None) -> tuple[Scenario, str]:
     """The scenario through the schema alone, and the name its errors give."""
+    if not isinstance(scenario, str | Path | Mapping | Scenario) and scenario is not None:
+        raise TypeError(f"scenario must be a YAML path, a mapping, a Scenario or None (the"
+                        f" default), not {type(scenario).__name__}")
     if isinstance(scenario, str | Path) or scenario is None:
         return (load_scenario(scenario, overrides=overrides),
                 source or str(scenario or "default scenario"))
@@ -101,6 +104,9 @@ def _overrides(kind: str | None, solver: str | None, seed: int | None, steps: in
     if steps is not None and steps_field(kind) is not None:
         out[steps_field(kind)] = steps
     if options is not None:
+        if not isinstance(options, Mapping):
+            raise TypeError(f"options must be a mapping of option names to values, not"
+                            f" {type(options).__name__}")
         out["solver.options"] = dict(options)
     return out
 
@@ -147,16 +153,26 @@ def estimate(scenario: ScenarioLike = None) -> Estimate:
     return model_module(loaded.kind).estimate(loaded, category)
 
 
+def _check_result(result: Any) -> None:
+    if not isinstance(result, Result):
+        raise TypeError(f"result must be a planopt.Result (what planopt.solve returns), not"
+                        f" {type(result).__name__}")
+
+
 def plot(result: Result, path: str | Path) -> None:
-    """Draw a run into a PNG (written atomically); the name must end in ``.png``."""
-    if Path(path).suffix.lower() != ".png":
-        raise InputError(f"{path}: the file name must end in .png", field="plot")
+    """Draw a run into a PNG (written atomically, replacing an existing file); the name
+    must end in ``.png``."""
+    from planopt.results import check_output
+
+    _check_result(result)
+    check_output(path, True, "plot", ".png")  # a folder that cannot take it: an InputError
     model_module(result.model).plot_result(result, path)
 
 
 def animate(result: Result, path: str | Path, fps: int = 10) -> None:
     """Render a run as a GIF (or an MP4 where ffmpeg is installed), one frame per step; a
     uav_search run must have been solved with ``frames=True``."""
+    _check_result(result)
     if result.model == "uav_search" and "frame_p" not in result.trace:
         raise InputError("this run kept no frames: solve it with frames=True",
                          field="animate")

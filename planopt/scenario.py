@@ -592,6 +592,28 @@ def _yaml_number_hint(value: Any, whole: bool = False) -> str:
     return ""
 
 
+def _check_override_keys(overrides: Any, source: str) -> None:
+    """Overrides are a mapping of dotted field paths (``world.grid``): names joined by
+    single dots. An empty name (``seed.``, ``.steps``) would be dropped or misplaced
+    silently, and two keys where one holds the other (``world`` and ``world.grid``) would
+    let the order decide."""
+    if overrides is None:
+        return
+    if not isinstance(overrides, Mapping):
+        raise InputError(f"overrides must be a mapping of dotted fields to values, e.g."
+                         f" {{'world.grid': [20, 20]}}; got {type(overrides).__name__}",
+                         source=source, field="overrides")
+    for key in overrides:
+        if not isinstance(key, str) or not all(key.split(".")):
+            raise InputError(f"{key!r} is not a field path: names joined by dots, e.g."
+                             " world.grid", source=source, field="overrides")
+    for key in overrides:
+        inside = [k for k in overrides if k.startswith(key + ".")]
+        if inside:
+            raise InputError(f"{key} and {inside[0]} overlap (one holds the other); give one",
+                             source=source, field="overrides")
+
+
 def _set_dotted(raw: dict, dotted: str, value: Any) -> None:
     node = raw
     keys = dotted.split(".")
@@ -626,6 +648,9 @@ def parse_set_pairs(items: list[str], flag: str = "--set") -> dict[str, Any]:
     out: dict[str, Any] = {}
     for item in items:
         key = item.partition("=")[0].strip()
+        if "=" in item and not all(key.split(".")):  # `seed.=1`: a name left empty
+            raise InputError(f"{key!r} is not a field path: names joined by dots, e.g."
+                             " world.grid=[20, 20]", field=flag)
         inside = [k for k in out if k.startswith(key + ".") or key.startswith(k + ".")]
         if inside:  # `world.grid=...` and `world={...}`: one would drop the other
             raise InputError(f"{key} and {inside[0]} overlap (one holds the other); give"
@@ -668,6 +693,7 @@ def parse_scenario(raw: Any, source: str = "<scenario>",
     raw = copy.deepcopy(raw)
     if callable(overrides):  # overrides that depend on the kind (e.g. --steps)
         overrides = overrides(raw.get("kind"))
+    _check_override_keys(overrides, source)
     for dotted, value in (overrides or {}).items():
         _set_dotted(raw, dotted, value)
     kind = raw.get("kind")

@@ -86,6 +86,40 @@ def test_unknown_and_badly_typed_options_are_listed_together():
                       ("solver.options.verbose", "Input should be a valid boolean (got 1)")]
 
 
+@pytest.mark.parametrize("scenario", [123, b"kind: uav_search", [1, 2]])
+def test_a_scenario_of_another_type_is_a_clear_type_error(scenario):
+    with pytest.raises(TypeError, match="scenario must be a YAML path, a mapping"):
+        planopt.load(scenario)
+
+
+@pytest.mark.parametrize(("overrides", "words"), [
+    ([("steps", 3)], "must be a mapping of dotted fields"),
+    ("steps=3", "must be a mapping of dotted fields"),
+    ({1: 1}, "1 is not a field path"),
+    ({"seed.": 1}, "'seed.' is not a field path"),
+    ({"world": {"grid": [5, 5]}, "world.grid": [16, 16]}, "world and world.grid overlap"),
+])
+def test_bad_overrides_are_input_errors_naming_them(overrides, words):
+    with pytest.raises(InputError, match=words):
+        planopt.load(SMALL, overrides=overrides)
+
+
+def test_other_wrong_types_are_clear_and_plot_checks_its_target(tmp_path):
+    with pytest.raises(TypeError, match="options must be a mapping"):
+        planopt.solve(SMALL, options=[1])
+    with pytest.raises(TypeError, match="result must be a planopt.Result"):
+        planopt.plot("x", tmp_path / "y.png")
+    result = planopt.solve(SMALL, seed=1, steps=2)
+    with pytest.raises(InputError, match="is a folder"):
+        planopt.plot(result, tmp_path)
+
+
+def test_a_set_key_with_an_empty_name_is_refused_not_dropped(capsys):
+    # `--seed 3 --set seed.=-1` ran with seed 3: the dotted key's empty name was dropped
+    assert main(["solve", SMALL, "--quiet", "--seed", "3", "--set", "seed.=-1"]) == 2
+    assert "error: --set: 'seed.' is not a field path" in capsys.readouterr().err
+
+
 def test_a_name_two_models_share_is_found_by_model():
     from planopt.solvers import solver_class
 
