@@ -169,8 +169,9 @@ class Config:
         for name in ("lr", "grad_clip"):
             if getattr(self, name) <= 0:
                 problems.append(f"{name} must be > 0, got {getattr(self, name)}")
-        if self.action_noise < 0 or self.actor_reg < 0 or self.learning_starts < 0:
-            problems.append("action_noise, actor_reg and learning_starts must be >= 0")
+        for name in ("action_noise", "actor_reg", "learning_starts"):
+            if getattr(self, name) < 0:
+                problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
         problems += self._limit_problems()
         unusable = {f.name for f in fields(self) if isinstance(getattr(self, f.name), float)
                     and not math.isfinite(getattr(self, f.name))}

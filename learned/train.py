@@ -376,9 +376,10 @@ def build_config(algorithm: str, args: argparse.Namespace):
                          f" {algorithm!r}", field="algorithm")
     data["algorithm"] = algorithm
     problems = _all_config_problems(data)
-    if problems:
-        raise InputError("", source=args.config, problems=[
-            (origin.get(key, key), message) for key, message in problems])
+    if problems:  # each names where its key came from: the --config file, --set or a flag
+        raise InputError("", problems=[
+            (origin.get(key, f"{args.config}: {key}" if args.config else key), message)
+            for key, message in problems])
     return Config.from_dict(data)
 
 

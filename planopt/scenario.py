@@ -758,7 +758,10 @@ class _UniqueKeyLoader(_SafeBase):
 
 
 MAX_YAML_BYTES = 10 * 1024 * 1024   # a scenario or suite file larger than this is refused
-MAX_YAML_VALUES = 1_000_000         # values after expanding aliases ("billion laughs")
+# values after expanding aliases ("billion laughs"); a 10 MB file without aliases holds
+# under 4,000,000 numbers, so this refuses only what aliases repeat (a 1000 x 1000 prior map
+# is 1,000,000 values)
+MAX_YAML_VALUES = 4_000_000
 MAX_YAML_DEPTH = 64                 # nesting levels (a scenario has about five)
 
 
@@ -776,7 +779,7 @@ def _check_expansion(data: Any) -> None:
         count += 1
         if count > MAX_YAML_VALUES:
             raise YamlTooLarge(f"the document expands to more than {MAX_YAML_VALUES:,} values"
-                               " (through aliases)")
+                               " (counting every value its aliases repeat)")
         if depth > MAX_YAML_DEPTH:
             raise YamlTooLarge(f"the document nests deeper than {MAX_YAML_DEPTH} levels")
         if isinstance(node, dict):

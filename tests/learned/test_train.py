@@ -215,6 +215,7 @@ def test_solver_classes_load_without_torch():
     (["--set", "buffer_size=100000000000"], "--set buffer_size: must be at most"),
     (["--set", "episodes=1.5"], "--set episodes: Input should be a valid integer"),
     (["--seed", "-1"], "--seed: must be >= 0"),
+    (["--set", "learning_starts=-1"], "--set learning_starts: must be >= 0, got -1"),
 ])
 def test_bad_training_input_is_one_line_and_makes_no_run_folder(args, words, tmp_path, capsys):
     from planopt.cli import main
@@ -224,6 +225,18 @@ def test_bad_training_input_is_one_line_and_makes_no_run_folder(args, words, tmp
     err = capsys.readouterr().err
     assert words in err and err.count("\n") == 1 and err.startswith("error: ")
     assert not out.exists()
+
+
+def test_each_config_problem_names_where_it_came_from(tmp_path, capsys):
+    from planopt.cli import main
+
+    config = tmp_path / "tiny.yaml"
+    config.write_text("lr: -1\n")
+    assert main(["train", "att-sched", "--config", str(config), "--set", "actor_reg=-2",
+                 "--out", str(tmp_path / "run"), "--quiet"]) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        f"error: {config}: lr: must be > 0, got -1",
+        "error: --set actor_reg: must be >= 0, got -2"]
 
 
 def test_damaged_runs_and_odd_paths_are_input_errors(tmp_path, capsys):
