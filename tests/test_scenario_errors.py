@@ -276,7 +276,7 @@ def test_a_bad_cell_of_a_prior_map_is_one_line_naming_the_cell(tmp_path, capsys)
 
 def test_set_values_have_the_files_limits(capsys):
     bomb = "[" + ",".join(["*a"] * 10) + "]"
-    levels = zip("abcde", "bcdef", strict=True)  # each level: ten of the one before
+    levels = zip("abcdef", "bcdefg", strict=True)  # each level: ten of the one before
     value = "{a: &a [1,1,1,1,1,1,1,1,1,1], " + ", ".join(
         f"{k}: &{k} " + bomb.replace("*a", f"*{p}") for p, k in levels) + "}"
     assert main(["solve", "--quiet", "--set", f"solver.options={value}"]) == 2
