@@ -259,7 +259,14 @@ def _entry_runs(entry: ScenarioEntry, spec: SuiteSpec, base: Path, field: str
         with problems.collect():
             overrides = {**entry.overrides, **solver.overrides,
                          **_run_overrides(solver, raw.get("solver") or {}, kind, sfield)}
+            for key in (*entry.overrides, *solver.overrides):
+                if key == "solver" or key.startswith(("solver.name", "solver.options")):
+                    raise InputError(f"overrides set {key}, which the solver entry decides:"
+                                     " give its `name` and `options` instead",
+                                     field=f"{sfield if key in solver.overrides else field}"
+                                           ".overrides")
             scenario = _load_entry(raw, origin, overrides, field)
+            _check_solver(scenario, origin, sfield)
             label = label or scenario.name
             solver_label = solver.label or solver.name
             if solver_label in solver_labels:
@@ -291,6 +298,22 @@ class _Problems:
     def raise_any(self) -> None:
         if self.found:
             raise InputError("", problems=self.found)
+
+
+def _check_solver(scenario, origin: str, field: str) -> None:
+    """Build the run's solver and check it on the first decision, as ``planopt validate``
+    does (a checkpoint is read and matched to the shop), so a bad one stops the report
+    before its first run instead of failing every run of it."""
+    from planopt.api import check_first_decision, model_module
+
+    try:
+        check_first_decision(scenario, model_module(scenario.kind).make_scenario_solver(
+            scenario))
+    except InputError as exc:
+        where = f" (scenario {origin})"
+        raise InputError("", problems=[  # solver.options.x is the entry's options.x
+            (f"{field}.{f.removeprefix('solver.')}" if f else field, m + where)
+            for f, m in exc.problems]) from None
 
 
 def _load_entry(raw: dict, origin: str, overrides: dict, field: str):

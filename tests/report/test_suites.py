@@ -124,6 +124,17 @@ BAD = [
     ({"scenarios": [{"scenario": "uav_search_small", "solvers": "all",
                      "exclude": ["hungarian"]}]},
      "scenarios[0].solvers.exclude[0]", "not a uav_search solver"),
+    # the solver entry decides the solver: an override of it was silently outvoted
+    ({"scenarios": [{"scenario": "uav_search_small", "solvers": [
+        {"name": "greedy", "overrides": {"solver.name": "sweep"}}]}]},
+     "scenarios[0].solvers[0].overrides", "give its `name` and `options` instead"),
+    # checkpoints are read and matched to the shop before the first run, as validate does
+    ({"scenarios": [{"scenario": "jobshop", "solvers": [
+        {"name": "att-sched", "options": {"checkpoint": "att-sched-large.pt"}}]}]},
+     "scenarios[0].solvers[0].options.checkpoint", "was trained for 10 robots"),
+    ({"scenarios": [{"scenario": "jobshop", "solvers": [
+        {"name": "att-sched", "options": {"checkpoint": "no-such.pt"}}]}]},
+     "scenarios[0].solvers[0].options.checkpoint", "no-such.pt"),
 ]
 
 
@@ -205,18 +216,24 @@ def test_report_help_and_options_before_the_suite(capsys):
 
 
 def test_a_failed_run_is_reported_not_cached_and_retried(tmp_path, capsys):
-    suite = write_suite(tmp_path, {"name": "fail", "seeds": 1, "scenarios": [
-        {"scenario": "uav_search", "overrides": {"steps": 1}, "solvers": ["enumerate", "sweep"]}]})
+    # greedy's 4 UAVs box each other in at step 3 of a 5x5 grid: the checks before the first
+    # run cannot see that, so the run fails (sweep's flight does not)
+    crowded = {"kind": "uav_search", "steps": 6, "solver": {"name": "greedy", "horizon": 3},
+               "world": {"grid": [5, 5], "uavs": {"radar": 2, "optical": 2},
+                         "targets": {"count": 1}}}
+    suite = tmp_path / "suite.yaml"  # not write_suite: its sorted keys reorder the UAVs
+    suite.write_text(yaml.safe_dump({"name": "fail", "seeds": 1, "scenarios": [
+        {"scenario": crowded, "solvers": ["greedy", "sweep"]}]}, sort_keys=False))
     out = tmp_path / "out"
     for _ in range(2):        # the second time, sweep is cached and enumerate tried again
         assert main(["report", str(suite), "--out", str(out), "--jobs", "1", "--quiet"]) == 1
         assert "error: 1 runs failed" in capsys.readouterr().err
         rows = read_csv(out / "results.csv")
-        assert [(r["solver"], r["status"]) for r in rows] == [("enumerate", "failed"),
+        assert [(r["solver"], r["status"]) for r in rows] == [("greedy", "failed"),
                                                               ("sweep", "ok")]
         assert len(list((out / "runs").glob("*.json"))) == 1      # only the run that finished
     md = (out / "report.md").read_text()
-    assert "## Failed runs" in md and "max_plans" in md and "Traceback" not in md
+    assert "## Failed runs" in md and "boxed each other in" in md and "Traceback" not in md
 
 
 def test_solver_overrides_and_paired_table(tmp_path):
