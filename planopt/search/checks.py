@@ -42,7 +42,10 @@ SECONDS_PER_CELL_STEP = 4e-7
 SECONDS_PER_PATH_CELL = 5e-8
 # exact and relaxed window solvers take about this many times greedy's decision
 SOLVER_FACTOR = {"exact": 10.0, "relaxed": 10.0}
-MAP_LAYERS = 24  # float maps of the grid at once: p, chi, s, prior, belief, window maps
+# float maps of the grid at once (p, chi, s, prior, belief, window maps and the temporaries
+# between them): peak resident memory of 2000 x 2000 and 3000 x 3000 grids, 3 steps, grew by
+# 330 bytes a cell (2026-12-20), 41 float64 maps at H = 3; 24 had under-counted by 1.4x
+MAP_LAYERS = 38
 
 
 def paths_per_uav(max_turn_deg: int, horizon: int) -> int:
