@@ -164,10 +164,14 @@ def main(argv: list[str]) -> int:
                         help="torch threads, 1..the machine's cores (default: 1)")
     parser.add_argument("--quiet", action="store_true", help="no progress or summary")
     args = parser.parse_args(argv)
-    if args.out is None:
-        args.out = f"runs/{ALGORITHM}-seed{args.seed}"
     from planopt.errors import InputError
     from planopt.results import check_folder
+
+    if args.out is None:
+        args.out = f"runs/{ALGORITHM}-seed{args.seed}"
+    if not args.out.strip():
+        raise InputError("needs a folder name (leave it out for runs/size-free-seedN)",
+                         field="--out")
 
     if args.steps < 1 or args.steps > 1_000_000:
         raise InputError(f"--steps must be 1..1000000, got {args.steps}", field="--steps")

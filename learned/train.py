@@ -545,6 +545,9 @@ def main(algorithm: str, argv: list[str]) -> int:
     require_torch("train")
     args = _parser(algorithm).parse_args(argv)
     config = build_config(algorithm, args)
+    if args.out is not None and not args.out.strip():
+        raise InputError("needs a folder name (leave it out for runs/NAME-seedN)",
+                         field="--out")
     out = Path(args.out or f"runs/{algorithm}-seed{config.seed}")
     command = " ".join(["planopt", "train", algorithm, *argv])
     if args.scenario:

@@ -118,6 +118,9 @@ def _load(path: str | None, overrides=None):
     """``planopt.load`` of a CLI path (None: the packaged default), overrides by kind."""
     from planopt import api
 
+    if path is not None and not path.strip():  # '' would read as the current folder
+        raise InputError("needs a file name (leave it out for the packaged default)",
+                         field="scenario")
     return api.load(path, overrides=overrides, source=_source(path))
 
 
@@ -193,7 +196,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if not benches:
         raise InputError(f"no benchmarks found in {BENCH_DIR} (they ship with the source"
                          " checkout, not the wheel)", field="bench")
-    names = [args.name] if args.name else list(benches)
+    names = [args.name] if args.name is not None else list(benches)
     for name in names:
         if name not in benches:
             raise InputError(f"unknown benchmark {name!r}; available: {', '.join(benches)}",

@@ -273,3 +273,12 @@ def test_report_files_that_are_folders_are_refused_before_the_runs(tmp_path, cap
     assert main(["report", str(path), "--out", str(out), "--quiet", "--force"]) == 2
     assert "results.csv is not a file; remove it" in capsys.readouterr().err
     assert not (out / "runs").exists()
+
+
+@pytest.mark.parametrize("argv", [["bench", ""], ["validate", ""], ["solve", "", "--quiet"],
+                                  ["train", "size-free", "--out", "", "--steps", "1"],
+                                  ["train", "att-sched", "--out", "", "--episodes", "10"]])
+def test_an_empty_name_is_refused_not_read_as_the_default(argv, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "Traceback" not in err
