@@ -341,13 +341,13 @@ def exit_code(call) -> int:
             sys.stdout.flush()  # buffered output that cannot be written fails here, under
         return code  # the contract, not in the interpreter's flush at exit
     except InputError as exc:
-        print(exc.format(), file=sys.stderr)
+        _tell(exc.format())
         return 2
     except Terminated:
-        print("terminated", file=sys.stderr)
+        _tell("terminated")
         return 143
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        _tell("interrupted")
         return 130
     except BrokenPipeError:  # `planopt solvers | head`: the reader has gone, say nothing
         _silence_stdout()
@@ -363,6 +363,15 @@ def exit_code(call) -> int:
             print(f"error: cannot write {exc.filename}: {exc.strerror}", file=sys.stderr)
             return 1
         raise
+
+
+def _tell(text: str) -> None:
+    """``text`` on stderr, if stderr can take it: a full or closed one must not change the
+    exit code, which then is all that reports what happened."""
+    try:
+        print(text, file=sys.stderr, flush=True)
+    except (OSError, ValueError, AttributeError):  # full; closed; started without stderr
+        pass
 
 
 def _is_stdout_error(exc: OSError) -> bool:

@@ -282,3 +282,10 @@ def test_an_empty_name_is_refused_not_read_as_the_default(argv, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and "Traceback" not in err
+
+
+def test_bad_input_is_exit_2_even_when_stderr_cannot_take_the_error():
+    with open("/dev/full", "w") as full:
+        run = subprocess.run([sys.executable, "-m", "planopt", "validate", "/nonexistent.yaml"],
+                             stderr=full, stdout=subprocess.DEVNULL)
+    assert run.returncode == 2
