@@ -125,7 +125,15 @@ def hinge(torch, scorer, shop) -> object:
 def train(config: SizeFreeConfig, out: Path, quiet: bool = False, command: str = "") -> dict:
     """Train and write ``out/policy.pt``; returns the last logged figures."""
     torch = require_torch("train")
+    threads = torch.get_num_threads()
     torch.set_num_threads(config.threads)
+    try:
+        return _train(torch, config, out, quiet, command)
+    finally:  # a caller's own torch keeps its threads
+        torch.set_num_threads(threads)
+
+
+def _train(torch, config: SizeFreeConfig, out: Path, quiet: bool, command: str) -> dict:
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     scorer = make_scorer(config)

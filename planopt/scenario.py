@@ -595,8 +595,9 @@ def _yaml_number_hint(value: Any, whole: bool = False) -> str:
 def _check_override_keys(overrides: Any, source: str) -> None:
     """Overrides are a mapping of dotted field paths (``world.grid``): names joined by
     single dots. An empty name (``seed.``, ``.steps``) would be dropped or misplaced
-    silently, and two keys where one holds the other (``world`` and ``world.grid``) would
-    let the order decide."""
+    silently, and so would a key given before one that holds it (``world.grid``, then
+    ``world``); the other order refines the whole (a flag such as ``--time-limit`` after
+    ``--set solver={...}``)."""
     if overrides is None:
         return
     if not isinstance(overrides, Mapping):
@@ -607,11 +608,13 @@ def _check_override_keys(overrides: Any, source: str) -> None:
         if not isinstance(key, str) or not all(key.split(".")):
             raise InputError(f"{key!r} is not a field path: names joined by dots, e.g."
                              " world.grid", source=source, field="overrides")
-    for key in overrides:
-        inside = [k for k in overrides if k.startswith(key + ".")]
-        if inside:
-            raise InputError(f"{key} and {inside[0]} overlap (one holds the other); give one",
-                             source=source, field="overrides")
+    keys = list(overrides)
+    for i, key in enumerate(keys):
+        lost = [k for k in keys[:i] if k.startswith(key + ".")]
+        if lost:
+            raise InputError(f"{key} would replace {lost[0]}, given before it (one holds the"
+                             " other); give one, or the whole first", source=source,
+                             field="overrides")
 
 
 def _set_dotted(raw: dict, dotted: str, value: Any) -> None:
@@ -758,10 +761,10 @@ class _UniqueKeyLoader(_SafeBase):
 
 
 MAX_YAML_BYTES = 10 * 1024 * 1024   # a scenario or suite file larger than this is refused
-# values after expanding aliases ("billion laughs"); a 10 MB file without aliases holds
-# under 4,000,000 numbers, so this refuses only what aliases repeat (a 1000 x 1000 prior map
-# is 1,000,000 values)
-MAX_YAML_VALUES = 4_000_000
+# values after expanding aliases ("billion laughs"); a 10 MB file without aliases holds at
+# most 5,242,880 ("0," is 2 bytes), so this refuses only what aliases repeat (a 1000 x 1000
+# prior map is 1,000,000 values)
+MAX_YAML_VALUES = 6_000_000
 MAX_YAML_DEPTH = 64                 # nesting levels (a scenario has about five)
 
 

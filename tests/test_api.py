@@ -97,11 +97,18 @@ def test_a_scenario_of_another_type_is_a_clear_type_error(scenario):
     ("steps=3", "must be a mapping of dotted fields"),
     ({1: 1}, "1 is not a field path"),
     ({"seed.": 1}, "'seed.' is not a field path"),
-    ({"world": {"grid": [5, 5]}, "world.grid": [16, 16]}, "world and world.grid overlap"),
+    ({"world.grid": [16, 16], "world": {"grid": [5, 5]}}, "world would replace world.grid"),
 ])
 def test_bad_overrides_are_input_errors_naming_them(overrides, words):
     with pytest.raises(InputError, match=words):
         planopt.load(SMALL, overrides=overrides)
+
+
+def test_an_override_after_the_section_that_holds_it_refines_it(capsys):
+    scenario = planopt.load(SMALL, overrides={"world": {"grid": [5, 5]}, "world.grid": [16, 16]})
+    assert scenario.world.grid == (16, 16) or list(scenario.world.grid) == [16, 16]
+    assert main(["solve", SMALL, "--quiet", "--steps", "1", "--set",
+                 "solver={name: greedy, horizon: 3}", "--time-limit", "1"]) == 0
 
 
 def test_other_wrong_types_are_clear_and_plot_checks_its_target(tmp_path):

@@ -255,7 +255,7 @@ def test_alias_bombs_and_huge_files_are_refused(tmp_path, capsys):
     bomb = tmp_path / "bomb.yaml"
     bomb.write_text("\n".join(lines) + "\n")
     assert main(["validate", str(bomb)]) == 2
-    assert "expands to more than 4,000,000 values" in capsys.readouterr().err
+    assert "expands to more than 6,000,000 values" in capsys.readouterr().err
     big = tmp_path / "big.yaml"
     with big.open("w") as handle:
         handle.write("kind: uav_search\n# " + "x" * (11 * 2 ** 20) + "\n")

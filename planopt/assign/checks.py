@@ -35,9 +35,10 @@ LP_LEVELS = 100
 SECONDS_PER_LP_COLUMN_TASK = 1.2e-7
 BYTES_PER_LP_COLUMN = 1000.0
 # milp's circuit model: k^2 + 2nk arcs, each a CP-SAT literal with two enforced constraints,
-# built in Python before the solver's time limit starts
-BYTES_PER_ARC = 1000.0
-SECONDS_PER_ARC = 1e-5
+# built in Python before the solver's time limit starts (measured 2026-12-20: 10 robots x
+# 100 tasks, 12,000 arcs in 0.37 s and 66 MB; 10 x 300, 96,000 arcs in 1.31 s and 161 MB)
+BYTES_PER_ARC = 2000.0
+SECONDS_PER_ARC = 2e-5
 
 
 def estimate(scenario: RobotAssignmentScenario, category: str = "heuristic") -> Estimate:
@@ -78,7 +79,8 @@ def estimate(scenario: RobotAssignmentScenario, category: str = "heuristic") -> 
                 f" robots x {tasks:,} tasks (every solver's gap is taken to it)"),
                (searched, "solver.time_limit", f"{b * rounds:,} routing decisions of"
                 f" {scenario.solver.time_limit:g} s each"), key=lambda part: part[0])
-    return Estimate(bytes=state + kept + decisions + max(floor_bytes, sequence_bytes) + 200e6,
+    # the path grids live for the whole run; each decision's LP or model comes on top
+    return Estimate(bytes=state + kept + decisions + floor_bytes + sequence_bytes + 200e6,
                     memory_field=memory[1], memory_detail=memory[2],
                     seconds=SECONDS_PER_RUN + steps * step_s + decide_s + floor_s
                     + sequence_s + searched,
@@ -93,13 +95,16 @@ def _sequence_cost(scenario: RobotAssignmentScenario) -> tuple[float, float]:
         return 0.0, 0.0
     n, tasks = world.robot_count, needing_count(world)
     rounds = len(decision_steps(world.steps, scenario.solver.reassign_every))
+    # the tasks left shrink as machines are served, and both costs grow as their square:
+    # round r of R is counted with ((R - r) / R)^2 of the first round's
+    shrink = sum(((rounds - r) / rounds) ** 2 for r in range(rounds))
     columns = n * tasks * LP_LEVELS
     memory = columns * BYTES_PER_LP_COLUMN
-    seconds = scenario.episodes * rounds * columns * tasks * SECONDS_PER_LP_COLUMN_TASK
+    seconds = scenario.episodes * shrink * columns * tasks * SECONDS_PER_LP_COLUMN_TASK
     if scenario.solver.name == "milp":
         arcs = tasks * tasks + 2 * n * tasks
         memory = max(memory, arcs * BYTES_PER_ARC)
-        seconds += scenario.episodes * rounds * arcs * SECONDS_PER_ARC
+        seconds += scenario.episodes * shrink * arcs * SECONDS_PER_ARC
     return memory, seconds
 
 

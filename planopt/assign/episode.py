@@ -48,7 +48,6 @@ class _Tally:
     first_gap: np.ndarray = field(init=False)
     optimal_hits: np.ndarray = field(init=False)  # (B,) among the decisions with a task
     decided: np.ndarray = field(init=False)  # (B,) decisions with at least one task
-    rounds: int = 0
     rewards: np.ndarray = field(init=False)  # (T, B)
     totals: dict[str, np.ndarray] = field(init=False)
     served_at: np.ndarray = field(init=False)  # (B, m) steps until served; T if never
@@ -63,7 +62,7 @@ class _Tally:
         self.served_at = np.full(self.needing.shape, float(self.steps))
 
     def record_decision(self, e: int, t: int, objective: float, best: float,
-                        optimal: bool | None = None, tasks: int = 1) -> None:
+                        tasks: int, optimal: bool | None = None) -> None:
         """``best``: the optimum (or, in sequence, the LP bound) the gap is taken against;
         ``optimal``: whether the decision counts as optimal (default: its gap is 0);
         ``tasks``: the decision's tasks. One with none is optimal whatever the solver, so
@@ -109,7 +108,6 @@ def _assign_round(solver: Solver, env: JobShopEnv, t: int, time_limit: float, ta
     """Every episode's plan at step t: a machine per robot (once; judged against the
     Hungarian optimum of the same problem) or a route per robot (sequence; judged against
     the LP bound, optimal only with a proof)."""
-    tally.rounds += 1
     plans = []
     for e in range(env.batch):
         problem = problem_from_env(env, e, time_limit, None if grids is None else grids[e])

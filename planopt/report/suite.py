@@ -259,14 +259,11 @@ def _entry_runs(entry: ScenarioEntry, spec: SuiteSpec, base: Path, field: str
         with problems.collect():
             overrides = {**entry.overrides, **solver.overrides,
                          **_run_overrides(solver, raw.get("solver") or {}, kind, sfield)}
-            for key in (*entry.overrides, *solver.overrides):
-                if key == "solver" or key.startswith(("solver.name", "solver.options")):
-                    raise InputError(f"overrides set {key}, which the solver entry decides:"
-                                     " give its `name` and `options` instead",
-                                     field=f"{sfield if key in solver.overrides else field}"
-                                           ".overrides")
+            _refuse_solver_overrides(entry, solver, field, sfield)
             scenario = _load_entry(raw, origin, overrides, field)
-            _check_solver(scenario, origin, sfield)
+            if listed != "all":  # `all` may hold solvers this scenario cannot run: they
+                # fail as runs and are listed under 'Failed runs', as before
+                _check_solver(scenario.model_copy(update={"seed": seeds[0]}), origin, sfield)
             label = label or scenario.name
             solver_label = solver.label or solver.name
             if solver_label in solver_labels:
@@ -298,6 +295,22 @@ class _Problems:
     def raise_any(self) -> None:
         if self.found:
             raise InputError("", problems=self.found)
+
+
+def _refuse_solver_overrides(entry: ScenarioEntry, solver: SolverEntry, field: str,
+                             sfield: str) -> None:
+    """Overrides of what the solver entry decides (its name, options and time limit) would
+    be outvoted by it silently."""
+    for key in (*entry.overrides, *solver.overrides):
+        where = f"{sfield if key in solver.overrides else field}.overrides"
+        if key == "solver":
+            raise InputError("overrides set the whole solver section: give its fields as"
+                             " dotted keys (solver.horizon) and the solver by the entry's"
+                             " `name` and `options`", field=where)
+        if key.startswith(("solver.name", "solver.options")) or (
+                key == "solver.time_limit" and solver.time_limit is not None):
+            raise InputError(f"overrides set {key}, which the solver entry decides: give its"
+                             " `name`, `options` or `time_limit` instead", field=where)
 
 
 def _check_solver(scenario, origin: str, field: str) -> None:

@@ -79,7 +79,8 @@ def test_it_follows_the_problems_travel_distances_where_given():
     assert SizeFreeSolver().plan(problem).plan == hungarian_assignment(problem) == [1, 0]
 
 
-def test_training_runs_on_the_threads_asked_and_refuses_more_than_the_cores(tmp_path):
+def test_training_runs_on_the_threads_asked_and_refuses_more_than_the_cores(tmp_path,
+                                                                           monkeypatch):
     import os
 
     import torch
@@ -89,12 +90,17 @@ def test_training_runs_on_the_threads_asked_and_refuses_more_than_the_cores(tmp_
     with pytest.raises(InputError, match="--threads"):
         main(["--out", str(tmp_path / "a"), "--steps", "1", "--threads",
               str((os.cpu_count() or 1) + 1), "--quiet"])
+    seen = []
+    real = torch.Tensor.backward
+
+    def backward(self, *args, **kwargs):  # the threads while training
+        seen.append(torch.get_num_threads())
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(torch.Tensor, "backward", backward)
     before = torch.get_num_threads()
-    try:
-        assert main(["--out", str(tmp_path / "b"), "--steps", "1", "--threads", "1",
-                     "--quiet"]) == 0
-        assert torch.get_num_threads() == 1
-        saved = torch.load(tmp_path / "b" / "policy.pt", weights_only=False)
-        assert saved["config"]["threads"] == 1
-    finally:
-        torch.set_num_threads(before)
+    assert main(["--out", str(tmp_path / "b"), "--steps", "1", "--threads", "1",
+                 "--quiet"]) == 0
+    assert seen == [1] and torch.get_num_threads() == before  # the caller's are restored
+    saved = torch.load(tmp_path / "b" / "policy.pt", weights_only=False)
+    assert saved["config"]["threads"] == 1

@@ -127,7 +127,7 @@ BAD = [
     # the solver entry decides the solver: an override of it was silently outvoted
     ({"scenarios": [{"scenario": "uav_search_small", "solvers": [
         {"name": "greedy", "overrides": {"solver.name": "sweep"}}]}]},
-     "scenarios[0].solvers[0].overrides", "give its `name` and `options` instead"),
+     "scenarios[0].solvers[0].overrides", "which the solver entry decides"),
     # checkpoints are read and matched to the shop before the first run, as validate does
     ({"scenarios": [{"scenario": "jobshop", "solvers": [
         {"name": "att-sched", "options": {"checkpoint": "att-sched-large.pt"}}]}]},
@@ -199,6 +199,14 @@ def test_suite_expansion_labels_options_and_threads(tmp_path):
     shop = {r.solver_label for r in suite.runs if r.scenario_label == "jobshop"}
     assert "hungarian" in shop and "nearest" in shop and "qp" not in shop
     assert all(r.kind == "robot_assignment" for r in suite.runs if r.scenario_label == "jobshop")
+
+
+def test_solvers_all_is_not_refused_for_a_solver_the_scenario_cannot_run(tmp_path):
+    # the default checkpoints are for 3 robots: on the large shop they fail as runs
+    suite = load_suite(write_suite(tmp_path, {"name": "all", "seeds": 1, "scenarios": [
+        {"scenario": "jobshop_large", "solvers": "all", "exclude": ["qp"]}]}))
+    names = {run.solver_name for run in suite.runs}
+    assert {"att-sched", "hungarian"} <= names and "qp" not in names
 
 
 def test_packaged_suites_validate():
