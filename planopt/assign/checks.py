@@ -75,8 +75,9 @@ def estimate(scenario: RobotAssignmentScenario, category: str = "heuristic") -> 
                 f" {b * rounds:,} assignments"),
                (floor_s, "world.grid", f"shortest paths to {m:,} machines and the path"
                 f" controller for {n:,} robots, {b:,} episodes x {steps:,} steps"),
-               (sequence_s, "world.machines", f"{b * rounds:,} routing LP bounds of {n:,}"
-                f" robots x {tasks:,} tasks (every solver's gap is taken to it)"),
+               (sequence_s, "world.machines", f"{b * rounds:,} routing LP"
+                f" bound{'s' if b * rounds != 1 else ''} of {n:,} robots x {tasks:,} tasks,"
+                " which every solver's gap is taken to"),
                (searched, "solver.time_limit", f"{b * rounds:,} routing decisions of"
                 f" {scenario.solver.time_limit:g} s each"), key=lambda part: part[0])
     # the path grids live for the whole run; each decision's LP or model comes on top
