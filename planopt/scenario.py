@@ -592,6 +592,13 @@ def _yaml_number_hint(value: Any, whole: bool = False) -> str:
     return ""
 
 
+def _not_a_field_path(key: Any) -> str | None:
+    """Why ``key`` is not a dotted field path (names joined by single dots), or None."""
+    if isinstance(key, str) and all(key.split(".")):
+        return None
+    return f"{key!r} is not a field path: names joined by dots, e.g. world.grid"
+
+
 def _check_override_keys(overrides: Any, source: str) -> None:
     """Overrides are a mapping of dotted field paths (``world.grid``): names joined by
     single dots. An empty name (``seed.``, ``.steps``) would be dropped or misplaced
@@ -605,9 +612,8 @@ def _check_override_keys(overrides: Any, source: str) -> None:
                          f" {{'world.grid': [20, 20]}}; got {type(overrides).__name__}",
                          source=source, field="overrides")
     for key in overrides:
-        if not isinstance(key, str) or not all(key.split(".")):
-            raise InputError(f"{key!r} is not a field path: names joined by dots, e.g."
-                             " world.grid", source=source, field="overrides")
+        if (why := _not_a_field_path(key)) is not None:
+            raise InputError(why, source=source, field="overrides")
     keys = list(overrides)
     for i, key in enumerate(keys):
         lost = [k for k in keys[:i] if k.startswith(key + ".")]
@@ -651,9 +657,8 @@ def parse_set_pairs(items: list[str], flag: str = "--set") -> dict[str, Any]:
     out: dict[str, Any] = {}
     for item in items:
         key = item.partition("=")[0].strip()
-        if "=" in item and not all(key.split(".")):  # `seed.=1`: a name left empty
-            raise InputError(f"{key!r} is not a field path: names joined by dots, e.g."
-                             " world.grid=[20, 20]", field=flag)
+        if "=" in item and (why := _not_a_field_path(key)) is not None:  # `seed.=1`
+            raise InputError(why, field=flag)
         inside = [k for k in out if k.startswith(key + ".") or key.startswith(k + ".")]
         if inside:  # `world.grid=...` and `world={...}`: one would drop the other
             raise InputError(f"{key} and {inside[0]} overlap (one holds the other); give"
