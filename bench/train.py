@@ -6,7 +6,9 @@ batch per 250 transitions (100 per iteration), a 250,000-transition buffer, acto
 32 x 32 and centralised critics of 80 x 80 units, torch on ``--threads`` threads.
 
 - ``planopt att-sched`` and ``planopt maddpg``: ``learned.attsched`` on the paper's shop
-  (3 robots, 6 machines), updates from the first full batch on;
+  (3 robots, 6 machines), updates from the first full batch on, each once with the
+  compiled update (``learned.compiled_update``; compiled before the timing, its seconds
+  in their own column) and once eager;
 - ``BenchMARL maddpg``: BenchMARL's MADDPG on VMAS ``simple_spread`` with 3 agents and 50
   steps an episode (its defaults otherwise: shared actor and critic parameters).
 
@@ -34,9 +36,10 @@ ENVS, STEPS, PER_UPDATE, BATCH = 500, 50, 250, 1024
 TABLE1_STEPS, TABLE1_UPDATES = 2_500_000, 9_902
 
 
-def ours(algorithm: str, iterations: int, threads: int) -> tuple[float, float, int]:
+def ours(algorithm: str, iterations: int, threads: int, compiled: bool
+         ) -> tuple[float, float, int, str, float]:
     """(seconds of one iteration's rollouts alone, seconds of ``iterations`` with updates,
-    their updates)."""
+    their updates, how updates ran, seconds of compiling them (before the timed part))."""
     from dataclasses import replace
 
     import torch
@@ -47,18 +50,22 @@ def ours(algorithm: str, iterations: int, threads: int) -> tuple[float, float, i
 
     torch.set_num_threads(threads)
     config = Config(algorithm=algorithm, n_envs=ENVS, update_every=PER_UPDATE,
-                    batch_size=BATCH, learning_starts=10 ** 9, threads=threads)
+                    batch_size=BATCH, learning_starts=10 ** 9, threads=threads,
+                    compile_update=compiled)
     env = JobShopEnv(AssignWorldSpec(), batch=ENVS)
     learner = Learner(config, Dims.of_env(env))
     stats = UpdateStats()
     started = time.perf_counter()
     collect_iteration(learner, env, 0, 0, stats)  # no updates: rollouts alone, buffer filled
     rollout = time.perf_counter() - started
+    started = time.perf_counter()
+    mode = learner.prepare_update()
+    compiling = time.perf_counter() - started
     learner.config = replace(config, learning_starts=BATCH)
     started = time.perf_counter()
     for iteration in range(1, iterations + 1):
         collect_iteration(learner, env, iteration, iteration * ENVS, stats)
-    return rollout, time.perf_counter() - started, stats.updates
+    return rollout, time.perf_counter() - started, stats.updates, mode, compiling
 
 
 def benchmarl_maddpg(iterations: int, threads: int) -> tuple[float, int] | None:
@@ -99,10 +106,12 @@ def benchmarl_maddpg(iterations: int, threads: int) -> tuple[float, int] | None:
 
 
 def row(name: str, seconds: float, updates: int, iterations: int,
-        rollout_per_step: float | None) -> list[str]:
-    """A table row; the per-update and Table-1 columns only where rollouts were timed alone."""
+        rollout_per_step: float | None, compiling: float | None = None) -> list[str]:
+    """A table row; the per-update and Table-1 columns only where rollouts were timed alone.
+    The Table-1 column leaves out compiling (once per machine: torch caches it)."""
     steps = ENVS * STEPS * iterations
-    cells = [name, f"{steps:,}", f"{updates:,}", f"{seconds:.1f}", f"{steps / seconds:,.0f}"]
+    cells = [name, f"{steps:,}", f"{updates:,}", f"{seconds:.1f}", f"{steps / seconds:,.0f}",
+             "-" if compiling is None else f"{compiling:.1f}"]
     if rollout_per_step is None:
         return cells + ["-", "-"]
     per_update = (seconds - rollout_per_step * steps) / max(updates, 1)
@@ -127,24 +136,28 @@ def main(argv: list[str] | None = None) -> None:
             raise InputError(f"must be at least 1, got {value}", field=flag)
     rows, rates = [], {}
     for algorithm in ("att-sched", "maddpg"):
-        rollout, seconds, updates = ours(algorithm, args.iterations, args.threads)
-        rates[algorithm] = ENVS * STEPS * args.iterations / seconds
-        rows.append(row(f"planopt {algorithm}", seconds, updates, args.iterations,
-                        rollout / (ENVS * STEPS)))
+        for compiled in (True, False):
+            rollout, seconds, updates, mode, compiling = ours(algorithm, args.iterations,
+                                                              args.threads, compiled)
+            name = f"planopt {algorithm}, {mode}"
+            rates[name] = ENVS * STEPS * args.iterations / seconds
+            rows.append(row(name, seconds, updates, args.iterations,
+                            rollout / (ENVS * STEPS), compiling if compiled else None))
     theirs = benchmarl_maddpg(args.iterations, args.threads)
     if theirs is not None:
         rows.append(row("BenchMARL maddpg (VMAS simple_spread)", *theirs, args.iterations,
                         None))
     print_table(f"training throughput, {args.threads} torch thread(s)",
-                ["run", "env steps", "updates", "wall s", "env steps / s", "ms / update",
-                 "Table-1 schedule, s"], rows)
+                ["run", "env steps", "updates", "wall s", "env steps / s", "compile s",
+                 "ms / update", "Table-1 schedule, s"], rows)
     print(f"oneMKL kernels: {kernels}")
     if theirs is None:
         print("BenchMARL is not installed, so it was not measured: scripts/setup.sh --bench")
     else:
         rate = ENVS * STEPS * args.iterations / theirs[0]
         print("env steps / s, ours / BenchMARL's: "
-              + ", ".join(f"{name} {value / rate:.2f}x" for name, value in rates.items()))
+              + ", ".join(f"{name.removeprefix('planopt ')} {value / rate:.2f}x"
+                          for name, value in rates.items()))
 
 
 if __name__ == "__main__":

@@ -135,6 +135,12 @@ class Config:
     gains up to a fifth on an idle 2-core machine (README: "Training time") but
     oversubscribes a shared one (measured 10x slower). Runs are reproducible at a fixed
     thread count, not across counts."""
+    compile_update: bool = True
+    """ours: run each update as one compiled graph (``learned.compiled_update``: MADDPG,
+    and att-sched with the paper's loss, argmax decoding and one scheduler step), about 2x
+    faster; the same maths to float rounding, so not bit for bit an eager run. Compiling
+    takes about 30 s the first time on a machine (torch caches it) and needs a C++
+    compiler; without one the run is eager and says so. false: always eager."""
 
     def __post_init__(self) -> None:
         problems = self.problems()
@@ -552,6 +558,8 @@ class Learner:
                        if training else None)
         self.gen = torch.Generator().manual_seed(config.seed + 1)
         self.update_credit = 0.0  # fractional updates carried between env steps
+        self.compiled = None  # a CompiledUpdate once prepare_update() has built one
+        self.update_mode: str | None = None  # prepare_update()'s answer
         if not training:
             return
         # fused: one kernel per parameter group instead of a dozen foreach ops; a third of
@@ -618,8 +626,43 @@ class Learner:
                 assigned = decode(self.scheduler.logits(robots, tasks), self.config.decode)
         return scheduled_features(robots, tasks, assigned)
 
+    def prepare_update(self) -> str:
+        """Decide how updates run, compiling now if they are compiled; returns "compiled",
+        "eager" or "eager (torch.compile failed: ...)". Idempotent."""
+        if self.update_mode is not None:
+            return self.update_mode
+        from learned import compiled_update
+
+        self.update_mode = "eager"
+        if self.config.compile_update and compiled_update.covers(self.config):
+            self.compiled = compiled_update.CompiledUpdate(self)
+            try:
+                self.compiled.compile_now({  # zeros of a replay sample's shapes
+                    key: data.new_zeros((self.config.batch_size, *data.shape[1:]))
+                    for key, data in self.buffer.data.items()})
+                self.update_mode = "compiled"
+            except Exception as exc:  # noqa: BLE001 - inductor raises many kinds (no compiler, ...)
+                self.compiled.release()
+                self.compiled = None
+                why = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else ""
+                self.update_mode = f"eager (torch.compile failed: {type(exc).__name__}: {why})"
+        return self.update_mode
+
     def update(self, stats: UpdateStats) -> None:
         """One gradient step of every critic, every actor, the scheduler, and the targets."""
+        self.prepare_update()
+        if self.compiled is not None:
+            critic_loss, actor_loss, scheduler_loss = self.compiled(
+                self.buffer.sample(self.config.batch_size, self.gen))
+            if self.scheduler is not None:
+                stats.scheduler_loss += scheduler_loss
+        else:
+            critic_loss, actor_loss = self._eager_update(stats)
+        stats.critic_loss += critic_loss
+        stats.actor_loss += actor_loss
+        stats.updates += 1
+
+    def _eager_update(self, stats: UpdateStats) -> tuple[float, float]:
         batch = self.sample_batch()
         critic_loss = self._critic_step(batch)
         actor_loss = self._actor_step(batch)
@@ -630,9 +673,7 @@ class Learner:
                                     (self.critic, self.target_critic)):
                 for p, tp in zip(net.parameters(), target_net.parameters(), strict=True):
                     tp.lerp_(p, self.config.tau)
-        stats.critic_loss += critic_loss
-        stats.actor_loss += actor_loss
-        stats.updates += 1
+        return critic_loss, actor_loss
 
     def sample_batch(self) -> dict[str, torch.Tensor]:
         """A replay batch with, for att-sched, the scheduler's inputs (``split``) and its
@@ -801,6 +842,8 @@ class Learner:
                 self.buffer.data[key][:size] = self.split(self.buffer.data[source][:size])[1]
         self.gen.set_state(state["gen"])
         self.update_credit = float(state["update_credit"])
+        if self.compiled is not None:  # the optimisers' loaded state is in new tensors
+            self.compiled.rebind()
 
 
 # ----------------------------------------------------------------- 5. env interaction

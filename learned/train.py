@@ -109,7 +109,8 @@ class _Run:
     the log rows, and the sums since the last row (saved with a checkpoint, so a resumed
     run writes the same rows as an uninterrupted one)."""
 
-    def __init__(self, config, world, out: Path, resume: bool, command: str):
+    def __init__(self, config, world, out: Path, resume: bool, command: str,
+                 quiet: bool = True):
         from learned import require_torch
 
         torch = require_torch("train")  # first: oneMKL's kernels are chosen before torch loads
@@ -143,7 +144,8 @@ class _Run:
         self.meta = {"format": FORMAT, "algorithm": config.algorithm,
                      "config": config.to_dict(), "dims": dims.__dict__,
                      "world": world.model_dump(mode="json"), "command": command,
-                     "mkl_kernels": self._kernels(resume)}
+                     "mkl_kernels": self._kernels(resume),
+                     "update": self._update_modes(resume, quiet)}
         self.started, self.cpu_started = time.perf_counter(), time.process_time()
 
     def _kernels(self, resume: bool) -> list[str]:
@@ -160,6 +162,38 @@ class _Run:
             saved = ["unrecorded"]
         _warn_if_other_kernels(saved, self.out)
         return saved if saved[-1] == now else [*saved, now]
+
+    def _update_modes(self, resume: bool, quiet: bool) -> list[str]:
+        """config.json's ``update``: how each part of the run updated ("compiled", "eager"
+        or "eager (torch.compile failed: ...)"; runs saved before it was recorded were
+        eager; a run too short to update has none). Compiles now if this part updates;
+        a resume that updates another way warns (it differs in float rounding)."""
+        from learned.compiled_update import covers
+
+        saved: list[str] = []
+        if resume:
+            try:
+                saved = json.loads((self.out / "config.json").read_text()).get("update",
+                                                                               ["eager"])
+            except (OSError, ValueError, AttributeError):
+                saved = ["eager"]
+            saved = saved if isinstance(saved, list) else ["eager"]
+        config = self.config
+        transitions = -(-config.episodes // config.n_envs) * config.n_envs * self.env.steps
+        if min(transitions, config.buffer_size) < max(config.learning_starts,
+                                                      config.batch_size):
+            return saved  # no update in this run: nothing to compile
+        if not quiet and config.compile_update and covers(config):
+            print("compiling the update (torch.compile: about 30 s the first time on a"
+                  " machine, cached for later runs)", file=sys.stderr)
+        now = self.learner.prepare_update()
+        if now.startswith("eager ("):
+            print(f"warning: updates run {now}", file=sys.stderr)
+        if saved and saved[-1] != now:
+            print(f"warning: the run in {self.out} was updated {saved[-1]}, this process"
+                  f" runs {now}; the continuation will differ from an uninterrupted run in"
+                  " float rounding", file=sys.stderr)
+        return saved if saved and saved[-1] == now else [*saved, now]
 
     def wall(self) -> float:
         return self.wall_before + time.perf_counter() - self.started
@@ -238,7 +272,7 @@ def train(config, world, out: Path, resume: bool = False, quiet: bool = False,
     from planopt.progress import track
     from planopt.results import atomic_write_bytes
 
-    run = _Run(config, world, out, resume, command)
+    run = _Run(config, world, out, resume, command, quiet)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(out / "config.json", (json.dumps(run.meta, indent=2) + "\n").encode())
     if not run.rows:
@@ -405,8 +439,9 @@ def _all_config_problems(data: dict[str, Any]) -> list[tuple[str, str]]:
 
 def training_estimate(config, world):
     """Peak memory of a training run (``planopt.budget.Estimate``; its time is not limited:
-    training is long by design): the replay buffer, the batched envs, and every robot's
-    actor and critic with Adam state and targets (float32)."""
+    training is long by design): the replay buffer, the batched envs, every robot's actor
+    and critic with Adam state and targets (float32), and compiling the update."""
+    from learned.compiled_update import covers
     from planopt.assign.env import ObsLayout
     from planopt.assign.instances import machine_count, needing_count
     from planopt.budget import Estimate
@@ -425,7 +460,10 @@ def training_estimate(config, world):
                   + sum(a * b for a, b in zip(actor_widths, actor_widths[1:], strict=False)))
     nets = 4.0 * params * 5          # weights, grads, Adam's two moments, targets
     batch = 4.0 * config.batch_size * n * critic_in * 3
-    total = buffer + envs + nets + batch + 300e6  # + torch itself
+    # Compiling: inductor's state in the process (about 140 MB more at peak than an eager
+    # run) and its two g++ processes of about 200 MB each, measured on the paper's shop.
+    compiling = 550e6 if config.compile_update and covers(config) else 0.0
+    total = buffer + envs + nets + batch + compiling + 300e6  # + torch itself
     field = "buffer_size" if buffer >= max(envs, nets, batch) else "--scenario (world.robots)"
     return Estimate(bytes=total, memory_field=field,
                     memory_detail=f"replay {config.buffer_size:,} x {transition:,} floats,"

@@ -117,7 +117,8 @@ def test_a_resumed_run_on_other_kernels_records_both(monkeypatch, tmp_path):
 
     config = Config(episodes=8, n_envs=4, batch_size=16, buffer_size=200, learning_starts=16,
                     update_every=2, eval_every=4, eval_episodes=2, checkpoint_every=4,
-                    actor_units=(8,), critic_units=(8,), encoder_units=4, query_units=4)
+                    actor_units=(8,), critic_units=(8,), encoder_units=4, query_units=4,
+                    compile_update=False)
     world = AssignWorldSpec(steps=4)
     monkeypatch.setattr(mkl_kernels, "_status", "isa (as if)")
     train(config, world, tmp_path, quiet=True, stop_after=1)

@@ -22,7 +22,8 @@ torch.set_num_threads(1)
 WORLD = AssignWorldSpec(steps=4)
 TINY = dict(n_envs=4, batch_size=16, buffer_size=200, learning_starts=16, update_every=2,
             eval_every=4, eval_episodes=3, checkpoint_every=4, actor_units=(8,),
-            critic_units=(8,), encoder_units=4, query_units=4)
+            critic_units=(8,), encoder_units=4, query_units=4, compile_update=False)
+# eager: each compiled shape costs seconds; tests/learned/test_compiled_update.py covers it
 
 
 def tiny(algorithm, **overrides):

@@ -1,0 +1,270 @@
+"""One gradient update of att-sched or MADDPG as a single compiled graph (``torch.compile``).
+
+``Learner.update`` in eager mode runs about 150 small torch ops an update, each one
+dispatched from Python, and about half of its time is that dispatch and the elementwise
+work between the matrix products. Here the whole update (the critic step, the actor step
+against the stepped critic, the scheduler step, the gradient clips, Adam and the target
+updates) is one pure function: ``torch.func.grad_and_value`` gives the gradients inside
+it, so ``torch.compile(fullgraph=True)`` sees no ``.backward()`` and no optimiser call and
+makes it one graph whose elementwise work inductor fuses into a few C++ loops. On this
+project's 2-core machine it ran 2.0x faster than the eager update, in the same process on
+the paper's batch (README: "Training time").
+
+It is the eager update's maths to float rounding (fused kernels sum in another order):
+the same batch, the same order of steps, torch's Adam formula, the same per-robot clip.
+So a compiled run is not bit for bit an eager one, and each is reproducible on its own.
+The parameters, the optimisers' ``exp_avg``/``exp_avg_sq``/``step`` tensors and the targets
+are updated in place, so ``Learner.training_state`` and resuming do not change.
+
+Covered: MADDPG, and att-sched with the paper's scheduler loss, argmax decoding and one
+scheduler step per update (the Table-1 configuration). The cost-aware and optimal losses
+and Hungarian decoding solve assignments in numpy inside the update, so they stay eager.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import torch
+from torch.func import grad_and_value
+
+Params = list[torch.Tensor]
+
+
+def covers(config) -> bool:
+    """Whether ``config``'s update can be compiled (see the module docstring)."""
+    if config.algorithm == "maddpg":
+        return True
+    return (config.scheduler_loss == "paper" and config.decode == "argmax"
+            and config.scheduler_steps == 1)
+
+
+# ------------------------------------------------------------------- pure network maths
+
+
+def mlp(params: Params, x: torch.Tensor) -> torch.Tensor:
+    """``StackedMLP``: params [w0, b0, w1, b1, ...] (n, in, out), (n, 1, out); x (n, B, in)."""
+    return after_first(params, torch.baddbmm(params[1], x, params[0]))
+
+
+def after_first(params: Params, x: torch.Tensor) -> torch.Tensor:
+    """``StackedMLP.after_first``: the layers after the first on its output x."""
+    for i in range(2, len(params), 2):
+        x = torch.baddbmm(params[i + 1], torch.relu(x), params[i])
+    return x
+
+
+def scheduler_logits(params: Params, robots: torch.Tensor, tasks: torch.Tensor,
+                     query_units: int) -> torch.Tensor:
+    """``AttentionScheduler.logits``: params in its ``parameters()`` order; robots (B, n, 2),
+    tasks (B, M, 3) -> (B, n, M)."""
+    rw, rb, tw, tb, qw, qb, kw, kb, w = params
+    q = torch.relu(torch.relu(robots @ rw.T + rb) @ qw.T + qb)
+    k = torch.relu(torch.relu(tasks @ tw.T + tb) @ kw.T + kb)
+    return torch.matmul(q * w[0], k.transpose(1, 2)) / math.sqrt(query_units)
+
+
+def scheduled_features(robots, tasks, assigned) -> torch.Tensor:
+    """``attsched.scheduled_features``: T^sch (B, n, 3) of the assigned tasks (B, n)."""
+    picked = torch.gather(tasks, 1, assigned[..., None].expand(-1, -1, tasks.shape[-1]))
+    return torch.cat([picked[..., :2] - robots[..., :2], picked[..., 2:]], dim=-1)
+
+
+def _per_robot_clip(grads: Params, n: int, max_norm: float) -> Params:
+    """Each robot's gradient scaled to norm <= max_norm (axis 0 is the robot)."""
+    squares = sum(g.reshape(n, -1).pow(2).sum(1) for g in grads)
+    scale = (max_norm / (squares.sqrt() + 1e-6)).clamp(max=1.0)
+    return [g * scale.view(-1, *([1] * (g.dim() - 1))) for g in grads]
+
+
+def _adam(params: Params, grads: Params, state: tuple, lr: float,
+          betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8) -> list[tuple]:
+    """torch.optim.Adam's step (no weight decay, no amsgrad); state = (exp_avg list,
+    exp_avg_sq list, step list). Returns (param, exp_avg, exp_avg_sq, step) per param."""
+    b1, b2 = betas
+    out = []
+    for p, g, m, v, step in zip(params, grads, *state, strict=True):
+        step = step + 1
+        m = m.lerp(g, 1 - b1)
+        v = v * b2 + (1 - b2) * g * g
+        denom = v.sqrt() / (1 - b2 ** step).sqrt() + eps
+        out.append((p - (lr / (1 - b1 ** step)) * m / denom, m, v, step))
+    return out
+
+
+# ------------------------------------------------------------------- the update
+
+
+def update(nets: dict[str, Params], adam: dict[str, tuple], batch: dict[str, torch.Tensor],
+           hp: dict[str, Any]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """One update, in place: ``Learner.update``'s eager steps in one function.
+
+    nets: "actor", "critic", "target_actor", "target_critic" (and "scheduler") parameter
+    lists; adam: their optimisers' state lists; batch: a replay sample; hp: the run's
+    constants. Returns (critic loss, actor loss, scheduler loss (0 for MADDPG))."""
+    obs, position = batch["obs"], hp["position"]
+    has_scheduler = "scheduler" in nets
+    sched = next_sched = now_sched = None  # T^sch: MADDPG has none
+    if has_scheduler:
+        robots, tasks = obs[..., position], batch["tasks"]
+        next_robots, next_tasks = batch["next_obs"][..., position], batch["next_tasks"]
+        logits = scheduler_logits(nets["scheduler"], robots, tasks, hp["query_units"])
+        next_logits = scheduler_logits(nets["scheduler"], next_robots, next_tasks,
+                                       hp["query_units"])
+        next_sched = scheduled_features(next_robots, next_tasks, next_logits.argmax(-1))
+        sched = scheduled_features(robots, tasks, batch["assigned"])
+        now_sched = scheduled_features(robots, tasks, logits.argmax(-1))
+    critic_stepped, critic_loss = _critic_step(nets, adam, batch, hp, sched, next_sched)
+    actor_stepped, actor_loss = _actor_step(nets["actor"], [s[0] for s in critic_stepped],
+                                            adam["actor"], batch, hp, now_sched)
+    new = {"critic": critic_stepped, "actor": actor_stepped}
+    scheduler_loss = critic_loss * 0
+    if has_scheduler:
+        new["scheduler"], scheduler_loss = _scheduler_step(
+            nets["scheduler"], adam["scheduler"], robots, tasks, hp)
+    for name, stepped in new.items():
+        for p, m, v, step, (p1, m1, v1, step1) in zip(nets[name], *adam[name], stepped,
+                                                     strict=True):
+            p.copy_(p1)
+            m.copy_(m1)
+            v.copy_(v1)
+            step.copy_(step1)
+    for online, target in (("actor", "target_actor"), ("critic", "target_critic")):
+        for p, tp in zip(nets[online], nets[target], strict=True):
+            tp.copy_(tp.lerp(p, hp["tau"]))
+    return critic_loss, actor_loss, scheduler_loss
+
+
+def _critic_step(nets, adam, batch, hp, sched, next_sched):
+    """``Learner._critic_step``; returns (stepped, loss), stepped as ``_adam`` gives it."""
+    n = hp["n"]
+    next_in = batch["next_obs"] if next_sched is None else torch.cat(
+        [batch["next_obs"], next_sched], -1)
+    next_action = torch.tanh(mlp(nets["target_actor"], next_in.transpose(0, 1))
+                             ).transpose(0, 1)
+    next_x = _critic_input(batch["next_obs"], next_action, next_sched)
+    reward = (batch["robot_reward"].T[:, :, None] if hp["task_reward"]
+              else batch["reward"][None, :, None])
+    target = reward + hp["gamma"] * mlp(nets["target_critic"], next_x.expand(n, -1, -1))
+    x = _critic_input(batch["obs"], batch["action"], sched).expand(n, -1, -1)
+
+    def loss_of(params):
+        return ((mlp(params, x) - target) ** 2).mean(dim=(1, 2)).sum()
+
+    grads, loss = grad_and_value(loss_of)(nets["critic"])
+    grads = _per_robot_clip(grads, n, hp["grad_clip"])
+    return _adam(nets["critic"], grads, adam["critic"], hp["lr"]), loss
+
+
+def _critic_input(obs, action, sched) -> torch.Tensor:
+    parts = [obs.flatten(1), action.flatten(1)]
+    if sched is not None:
+        parts.append(sched.flatten(1))
+    return torch.cat(parts, dim=1)
+
+
+def _actor_step(actor: Params, critic: Params, state, batch, hp, now_sched):
+    """``Learner._actor_step`` against the stepped critic; returns (stepped, loss)."""
+    n, obs, action = hp["n"], batch["obs"], batch["action"]
+    obs_width, action_width = obs.shape[1] * obs.shape[2], action.shape[1] * action.shape[2]
+    weight, bias = critic[0], critic[1]
+    fixed = torch.baddbmm(bias, obs.flatten(1).expand(n, -1, -1), weight[:, :obs_width])
+    actor_in = obs
+    if now_sched is not None:
+        fixed = torch.baddbmm(fixed, now_sched.flatten(1).expand(n, -1, -1),
+                              weight[:, obs_width + action_width:])
+        actor_in = torch.cat([obs, now_sched], -1)
+    action_weight = weight[:, obs_width:obs_width + action_width]
+    eye = torch.eye(n)[:, None, :, None]  # (critic i, 1, robot k, 1)
+
+    def loss_of(params):
+        pre_tanh = mlp(params, actor_in.transpose(0, 1))
+        fresh = torch.tanh(pre_tanh).transpose(0, 1)
+        joint = eye * fresh[None] + (1 - eye) * action[None]
+        q = after_first(critic, torch.baddbmm(fixed, joint.flatten(2), action_weight))
+        return (-q.mean(dim=(1, 2)).sum()
+                + hp["actor_reg"] * (pre_tanh ** 2).mean(dim=(1, 2)).sum())
+
+    grads, loss = grad_and_value(loss_of)(actor)
+    grads = _per_robot_clip(grads, n, hp["grad_clip"])
+    return _adam(actor, grads, state, hp["lr"]), loss
+
+
+def _scheduler_step(scheduler: Params, state, robots, tasks, hp):
+    """The paper's eq. 8 step (``paper_scheduler_loss``, no clip); returns (stepped, loss)."""
+    priority = tasks[..., 2]
+
+    def loss_of(params):
+        logits = scheduler_logits(params, robots, tasks, hp["query_units"])
+        delta = torch.softmax(logits.transpose(1, 2), dim=1).transpose(1, 2)
+        return ((delta.mean(dim=1) - priority) ** 2).sum()
+
+    grads, loss = grad_and_value(loss_of)(scheduler)
+    return _adam(scheduler, grads, state, hp["lr"]), loss
+
+
+# ------------------------------------------------------------------- binding to a Learner
+
+
+class CompiledUpdate:
+    """``learner``'s update as the compiled ``update``, reading and writing its modules'
+    parameters and its optimisers' state tensors in place.
+
+    Those parameters stop requiring gradients (the update writes them in place and takes
+    its gradients with ``torch.func``), so the learner's eager steps are not used beside
+    it. Call ``rebind`` after the optimisers' state is loaded (it replaces their tensors)."""
+
+    def __init__(self, learner):
+        config, dims = learner.config, learner.dims
+        self.learner = learner
+        self.nets = {"actor": list(learner.actor.parameters()),
+                     "critic": list(learner.critic.parameters()),
+                     "target_actor": list(learner.target_actor.parameters()),
+                     "target_critic": list(learner.target_critic.parameters())}
+        self.optimisers = {"actor": learner.actor_opt, "critic": learner.critic_opt}
+        if learner.scheduler is not None:
+            self.nets["scheduler"] = list(learner.scheduler.parameters())
+            self.optimisers["scheduler"] = learner.scheduler_opt
+        self.hp = {"n": dims.n, "position": learner._position, "gamma": config.gamma,
+                   "lr": config.lr, "tau": config.tau, "grad_clip": config.grad_clip,
+                   "actor_reg": config.actor_reg, "query_units": config.query_units,
+                   "task_reward": config.actor_reward == "task"}
+        for params in self.nets.values():
+            for p in params:
+                p.requires_grad_(False)
+        self.adam: dict[str, tuple] = {}
+        self.rebind()
+        self.function = torch.compile(update, fullgraph=True, dynamic=False)
+
+    def release(self) -> None:
+        """Give the parameters back to autograd (the eager update takes over)."""
+        for name in ("actor", "critic", "scheduler"):
+            for p in self.nets.get(name, []):
+                p.requires_grad_(True)
+
+    def rebind(self) -> None:
+        """Read the optimisers' state tensors (creating Adam's zeros where none exist yet,
+        as its first step would)."""
+        for name, optimiser in self.optimisers.items():
+            states = []
+            for p in self.nets[name]:
+                state = optimiser.state[p]
+                if not state:
+                    state.update(step=torch.tensor(0.0), exp_avg=torch.zeros_like(p),
+                                 exp_avg_sq=torch.zeros_like(p))
+                states.append(state)
+            self.adam[name] = tuple([s[key] for s in states]
+                                    for key in ("exp_avg", "exp_avg_sq", "step"))
+
+    def __call__(self, batch: dict[str, torch.Tensor]) -> tuple[float, float, float]:
+        """One update on a replay sample; returns (critic, actor, scheduler) losses."""
+        losses = self.function(self.nets, self.adam, batch, self.hp)
+        return tuple(float(loss) for loss in losses)
+
+    def compile_now(self, batch: dict[str, torch.Tensor]) -> None:
+        """Compile on copies of the state (``batch``: any sample of the right shapes), so
+        that the first real update does not stall and the learner is left unchanged."""
+        nets = {k: [p.clone() for p in v] for k, v in self.nets.items()}
+        adam = {k: tuple([t.clone() for t in ts] for ts in v) for k, v in self.adam.items()}
+        self.function(nets, adam, batch, self.hp)

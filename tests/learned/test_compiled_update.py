@@ -1,0 +1,118 @@
+"""The compiled update (learned.compiled_update) against the eager one it replaces."""
+
+import io
+import json
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from learned import compiled_update  # noqa: E402
+from learned.attsched import Config, Dims, Learner, UpdateStats, collect_iteration  # noqa: E402
+from learned.train import train  # noqa: E402
+from planopt.assign.env import JobShopEnv  # noqa: E402
+from planopt.scenario import AssignWorldSpec  # noqa: E402
+
+WORLD = AssignWorldSpec(steps=4)
+SMALL = dict(n_envs=8, batch_size=32, buffer_size=400, learning_starts=10 ** 6, update_every=4,
+             eval_every=8, eval_episodes=3, checkpoint_every=8, actor_units=(8, 8),
+             critic_units=(8, 8), encoder_units=4, query_units=4, action_noise=0.1)
+
+
+def filled_learner(**overrides) -> Learner:
+    config = Config(**{**SMALL, **overrides})
+    env = JobShopEnv(WORLD, batch=config.n_envs)
+    learner = Learner(config, Dims.of_env(env))
+    for iteration in range(2):  # learning_starts out of reach: rollouts only
+        collect_iteration(learner, env, iteration, iteration * config.n_envs, UpdateStats())
+    return learner
+
+
+def parameters(learner) -> list[torch.Tensor]:
+    nets = [learner.actor, learner.critic, learner.target_actor, learner.target_critic]
+    if learner.scheduler is not None:
+        nets.append(learner.scheduler)
+    return [p.detach().clone() for net in nets for p in net.parameters()]
+
+
+@pytest.mark.parametrize("overrides", [dict(algorithm="att-sched", actor_reward="task"),
+                                       dict(algorithm="maddpg")],
+                         ids=["att-sched-task-reward", "maddpg"])
+def test_the_compiled_update_is_the_eager_update_to_float_rounding(overrides):
+    eager = filled_learner(compile_update=False, **overrides)
+    compiled = filled_learner(compile_update=True, **overrides)
+    assert (eager.prepare_update(), compiled.prepare_update()) == ("eager", "compiled")
+    start = parameters(eager)
+    assert all(torch.equal(a, b) for a, b in zip(start, parameters(compiled), strict=True))
+    for _ in range(3):
+        stats = {"eager": UpdateStats(), "compiled": UpdateStats()}
+        eager.update(stats["eager"])
+        compiled.update(stats["compiled"])
+        for name in ("critic_loss", "actor_loss", "scheduler_loss"):
+            a, b = getattr(stats["eager"], name), getattr(stats["compiled"], name)
+            assert b == pytest.approx(a, rel=1e-3, abs=1e-5), name
+    # Every parameter moved, and moved the same way: a wrong step (a missed clip, a sign,
+    # the critic before its step) differs by about a whole Adam step (lr) per entry.
+    for before, a, b in zip(start, parameters(eager), parameters(compiled), strict=True):
+        moved = (a - before).abs().mean()
+        assert moved > 0
+        assert (a - b).abs().mean() < 0.02 * moved
+    assert all(torch.equal(a, b) for a, b in zip(
+        eager.gen.get_state(), compiled.gen.get_state(), strict=True))  # the same batches
+
+
+def test_the_optimisers_state_is_torchs_so_checkpoints_and_resumes_are_unchanged():
+    compiled = filled_learner(compile_update=True)
+    compiled.prepare_update()
+    compiled.update(UpdateStats())
+    state = compiled.critic_opt.state_dict()["state"]
+    assert [float(s["step"]) for s in state.values()] == [1.0] * len(state)
+    saved = io.BytesIO()  # through bytes, as resume.pt is (no tensors shared)
+    torch.save(compiled.training_state(), saved)
+    saved.seek(0)
+    again = filled_learner(compile_update=True)
+    again.load_training_state(torch.load(saved, weights_only=True))
+    again.prepare_update()
+    for learner in (compiled, again):
+        learner.update(UpdateStats())
+    assert all(torch.equal(a, b) for a, b in zip(parameters(compiled), parameters(again),
+                                                 strict=True))
+
+
+def test_a_compiled_run_resumed_equals_an_uninterrupted_one_and_records_its_updates(tmp_path):
+    config = Config(**{**SMALL, "learning_starts": 32, "episodes": 24})
+    whole = train(config, WORLD, tmp_path / "whole", quiet=True)
+    train(config, WORLD, tmp_path / "cut", quiet=True, stop_after=1)
+    resumed = train(config, WORLD, tmp_path / "cut", resume=True, quiet=True)
+    timing = {"wall_s", "train_s", "cpu_s"}
+    assert whole["updates"] > 0
+    assert ({k: v for k, v in resumed.items() if k not in timing}
+            == {k: v for k, v in whole.items() if k not in timing})
+    for run in ("whole", "cut"):
+        assert json.loads((tmp_path / run / "config.json").read_text())["update"] == [
+            "compiled"]
+
+
+def test_a_failed_compile_falls_back_to_the_eager_update_and_says_so(monkeypatch):
+    def fail(self, batch):
+        raise RuntimeError("no C++ compiler\nmore detail")
+
+    monkeypatch.setattr(compiled_update.CompiledUpdate, "compile_now", fail)
+    learner = filled_learner(compile_update=True)
+    before = parameters(learner)
+    assert learner.prepare_update() == ("eager (torch.compile failed: RuntimeError: no C++"
+                                        " compiler)")
+    assert learner.compiled is None
+    assert all(p.requires_grad for p in learner.actor.parameters())
+    stats = UpdateStats()
+    learner.update(stats)
+    assert np.isfinite(stats.critic_loss)
+    assert any(not torch.equal(a, b) for a, b in zip(before, parameters(learner), strict=True))
+
+
+@pytest.mark.parametrize("overrides", [dict(scheduler_loss="cost"), dict(decode="hungarian"),
+                                       dict(scheduler_steps=2), dict(compile_update=False)])
+def test_configurations_the_graph_does_not_cover_stay_eager(overrides):
+    assert Learner(Config(**{**SMALL, **overrides}), Dims(3, 6, 3, 32)).prepare_update() \
+        == "eager"
