@@ -52,14 +52,46 @@ def test_the_compiled_update_is_the_eager_update_to_float_rounding(overrides):
         for name in ("critic_loss", "actor_loss", "scheduler_loss"):
             a, b = getattr(stats["eager"], name), getattr(stats["compiled"], name)
             assert b == pytest.approx(a, rel=1e-3, abs=1e-5), name
-    # Every parameter moved, and moved the same way: a wrong step (a missed clip, a sign,
-    # the critic before its step) differs by about a whole Adam step (lr) per entry.
+    # Every parameter moved, and all moved the same way: a wrong step (a sign, the critic
+    # before its step) differs by about a whole Adam step (lr) in many entries. Summed
+    # over all entries, since Adam turns a gradient that is 0 in one and 1e-9 in the
+    # other (a unit dead on all but a few rows) into a step of either 0 or nearly lr.
+    moved = diff = 0.0
     for before, a, b in zip(start, parameters(eager), parameters(compiled), strict=True):
-        moved = (a - before).abs().mean()
-        assert moved > 0
-        assert (a - b).abs().mean() < 0.02 * moved
+        assert (a - before).abs().sum() > 0
+        moved += float((a - before).abs().sum())
+        diff += float((a - b).abs().sum())
+    assert diff < 0.01 * moved
     assert all(torch.equal(a, b) for a, b in zip(
         eager.gen.get_state(), compiled.gen.get_state(), strict=True))  # the same batches
+
+
+def test_the_graphs_adam_and_clip_are_torchs():
+    from learned.attsched import _per_robot_clip
+
+    gen = torch.Generator().manual_seed(0)
+    params = [torch.randn(3, 5, 4, generator=gen), torch.randn(3, 1, 4, generator=gen)]
+    grads = [10 * torch.randn(p.shape, generator=gen) for p in params]
+    torch_params = [torch.nn.Parameter(p.clone()) for p in params]
+    for p, g in zip(torch_params, grads, strict=True):
+        p.grad = g.clone()
+    _per_robot_clip(torch_params, 0.5)
+    clipped = compiled_update._per_robot_clip(grads, 3, 0.5)
+    for p, g in zip(torch_params, clipped, strict=True):
+        torch.testing.assert_close(g, p.grad)
+    adam = torch.optim.Adam(torch_params, lr=0.01, fused=True)
+    state = ([torch.zeros_like(p) for p in params], [torch.zeros_like(p) for p in params],
+             [torch.tensor(0.0) for _ in params])
+    for _ in range(4):
+        grads = [torch.randn(p.shape, generator=gen) for p in params]
+        for p, g in zip(torch_params, grads, strict=True):
+            p.grad = g.clone()
+        adam.step()
+        stepped = compiled_update._adam(params, grads, state, 0.01)
+        params = [s[0] for s in stepped]
+        state = tuple([s[i] for s in stepped] for i in (1, 2, 3))
+        for p, q in zip(torch_params, params, strict=True):
+            torch.testing.assert_close(q, p.detach(), rtol=1e-5, atol=1e-6)  # steps are ~lr = 1e-2
 
 
 def test_the_optimisers_state_is_torchs_so_checkpoints_and_resumes_are_unchanged():
