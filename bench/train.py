@@ -105,12 +105,12 @@ def benchmarl_maddpg(iterations: int, threads: int) -> tuple[float, int] | None:
         return time.perf_counter() - started, iterations * config.off_policy_n_optimizer_steps
 
 
-def row(name: str, seconds: float, updates: int, iterations: int,
+def row(name: str, update: str, seconds: float, updates: int, iterations: int,
         rollout_per_step: float | None, compiling: float | None = None) -> list[str]:
     """A table row; the per-update and Table-1 columns only where rollouts were timed alone.
     The Table-1 column leaves out compiling (once per machine: torch caches it)."""
     steps = ENVS * STEPS * iterations
-    cells = [name, f"{steps:,}", f"{updates:,}", f"{seconds:.1f}", f"{steps / seconds:,.0f}",
+    cells = [name, update, f"{updates:,}", f"{seconds:.1f}", f"{steps / seconds:,.0f}",
              "-" if compiling is None else f"{compiling:.1f}"]
     if rollout_per_step is None:
         return cells + ["-", "-"]
@@ -139,25 +139,24 @@ def main(argv: list[str] | None = None) -> None:
         for compiled in (True, False):
             rollout, seconds, updates, mode, compiling = ours(algorithm, args.iterations,
                                                               args.threads, compiled)
-            name = f"planopt {algorithm}, {mode}"
-            rates[name] = ENVS * STEPS * args.iterations / seconds
-            rows.append(row(name, seconds, updates, args.iterations,
+            rates[f"{algorithm} {mode}"] = ENVS * STEPS * args.iterations / seconds
+            rows.append(row(f"planopt {algorithm}", mode, seconds, updates, args.iterations,
                             rollout / (ENVS * STEPS), compiling if compiled else None))
     theirs = benchmarl_maddpg(args.iterations, args.threads)
     if theirs is not None:
-        rows.append(row("BenchMARL maddpg (VMAS simple_spread)", *theirs, args.iterations,
-                        None))
-    print_table(f"training throughput, {args.threads} torch thread(s)",
-                ["run", "env steps", "updates", "wall s", "env steps / s", "compile s",
-                 "ms / update", "Table-1 schedule, s"], rows)
+        rows.append(row("BenchMARL maddpg (VMAS simple_spread)", "eager", *theirs,
+                        args.iterations, None))
+    steps = ENVS * STEPS * args.iterations
+    print_table(f"training throughput, {args.threads} torch thread(s), {steps:,} env steps a"
+                " run", ["run", "update", "updates", "wall s", "env steps / s", "compile s",
+                         "ms / update", "Table-1 s"], rows)
     print(f"oneMKL kernels: {kernels}")
     if theirs is None:
         print("BenchMARL is not installed, so it was not measured: scripts/setup.sh --bench")
     else:
         rate = ENVS * STEPS * args.iterations / theirs[0]
         print("env steps / s, ours / BenchMARL's: "
-              + ", ".join(f"{name.removeprefix('planopt ')} {value / rate:.2f}x"
-                          for name, value in rates.items()))
+              + ", ".join(f"{name} {value / rate:.2f}x" for name, value in rates.items()))
 
 
 if __name__ == "__main__":
