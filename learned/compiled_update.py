@@ -27,6 +27,7 @@ import math
 from typing import Any
 
 import torch
+from torch import nn
 from torch.func import grad_and_value
 
 Params = list[torch.Tensor]
@@ -265,6 +266,9 @@ class CompiledUpdate:
     def compile_now(self, batch: dict[str, torch.Tensor]) -> None:
         """Compile on copies of the state (``batch``: any sample of the right shapes), so
         that the first real update does not stall and the learner is left unchanged."""
-        nets = {k: [p.clone() for p in v] for k, v in self.nets.items()}
+        # Parameters as Parameters: the graph is guarded on its inputs' types, and a plain
+        # tensor here would compile a graph the real updates never use
+        nets = {k: [nn.Parameter(p.detach().clone(), requires_grad=False) for p in v]
+                for k, v in self.nets.items()}
         adam = {k: tuple([t.clone() for t in ts] for ts in v) for k, v in self.adam.items()}
         self.function(nets, adam, batch, self.hp)
