@@ -140,20 +140,23 @@ def main(argv: list[str] | None = None) -> None:
             rollout, seconds, updates, mode, compiling = ours(algorithm, args.iterations,
                                                               args.threads, compiled)
             rates[f"{algorithm} {mode}"] = ENVS * STEPS * args.iterations / seconds
-            rows.append(row(f"planopt {algorithm}", mode, seconds, updates, args.iterations,
+            rows.append(row(algorithm, mode, seconds, updates, args.iterations,
                             rollout / (ENVS * STEPS), compiling if compiled else None))
     theirs = benchmarl_maddpg(args.iterations, args.threads)
     if theirs is not None:
-        rows.append(row("BenchMARL maddpg (VMAS simple_spread)", "eager", *theirs,
-                        args.iterations, None))
-    steps = ENVS * STEPS * args.iterations
-    print_table(f"training throughput, {args.threads} torch thread(s), {steps:,} env steps a"
-                " run", ["run", "update", "updates", "wall s", "env steps / s", "compile s",
-                         "ms / update", "Table-1 s"], rows)
+        rows.append(row("BenchMARL maddpg", "eager", *theirs, args.iterations, None))
+    steps, updates = ENVS * STEPS * args.iterations, rows[0][2]
+    print_table(f"training throughput, {args.threads} torch thread(s): {steps:,} env steps and"
+                f" {updates} updates a run", ["run", "update", "wall s", "steps / s",
+                                              "compile s", "ms / update", "Table-1 s"],
+                [r[:2] + r[3:] for r in rows])
+    print("Table-1 s: the paper's schedule (2.5 M steps, 9,902 updates) projected, compiling"
+          " left out")
     print(f"oneMKL kernels: {kernels}")
     if theirs is None:
         print("BenchMARL is not installed, so it was not measured: scripts/setup.sh --bench")
     else:
+        print("BenchMARL maddpg: BenchMARL's MADDPG on VMAS simple_spread, 3 agents")
         rate = ENVS * STEPS * args.iterations / theirs[0]
         print("env steps / s, ours / BenchMARL's: "
               + ", ".join(f"{name} {value / rate:.2f}x" for name, value in rates.items()))
