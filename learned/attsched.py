@@ -635,14 +635,14 @@ class Learner:
 
         self.update_mode = "eager"
         if self.config.compile_update and compiled_update.covers(self.config):
-            self.compiled = compiled_update.CompiledUpdate(self)
             try:
+                self.compiled = compiled_update.CompiledUpdate(self)
                 self.compiled.compile_now({  # zeros of a replay sample's shapes
                     key: data.new_zeros((self.config.batch_size, *data.shape[1:]))
                     for key, data in self.buffer.data.items()})
                 self.update_mode = "compiled"
-            except Exception as exc:  # noqa: BLE001 - inductor raises many kinds (no compiler, ...)
-                self.compiled.release()
+            except Exception as exc:  # noqa: BLE001 - torch.compile and inductor raise many kinds
+                compiled_update.release(self)
                 self.compiled = None
                 why = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else ""
                 self.update_mode = f"eager (torch.compile failed: {type(exc).__name__}: {why})"

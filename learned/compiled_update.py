@@ -89,8 +89,12 @@ def _adam(params: Params, grads: Params, state: tuple, lr: float,
         step = step + 1
         m = m.lerp(g, 1 - b1)
         v = v * b2 + (1 - b2) * g * g
-        denom = v.sqrt() / (1 - b2 ** step).sqrt() + eps
-        out.append((p - (lr / (1 - b1 ** step)) * m / denom, m, v, step))
+        # the bias corrections in double, as torch's Adam computes them (0.999 ** step in
+        # float32 is 6e-6 off in the step size)
+        correction1 = (1 - b1 ** step.double()).float()
+        correction2 = (1 - b2 ** step.double()).sqrt().float()
+        denom = v.sqrt() / correction2 + eps
+        out.append((p - (lr / correction1) * m / denom, m, v, step))
     return out
 
 
@@ -208,6 +212,14 @@ def _scheduler_step(scheduler: Params, state, robots, tasks, hp):
 # ------------------------------------------------------------------- binding to a Learner
 
 
+def release(learner) -> None:
+    """Give ``learner``'s trained networks back to autograd (the eager update takes over,
+    e.g. after compiling failed part-way through ``CompiledUpdate``)."""
+    for net in (learner.actor, learner.critic, learner.scheduler):
+        for p in net.parameters() if net is not None else ():
+            p.requires_grad_(True)
+
+
 class CompiledUpdate:
     """``learner``'s update as the compiled ``update``, reading and writing its modules'
     parameters and its optimisers' state tensors in place.
@@ -237,12 +249,6 @@ class CompiledUpdate:
         self.adam: dict[str, tuple] = {}
         self.rebind()
         self.function = torch.compile(update, fullgraph=True, dynamic=False)
-
-    def release(self) -> None:
-        """Give the parameters back to autograd (the eager update takes over)."""
-        for name in ("actor", "critic", "scheduler"):
-            for p in self.nets.get(name, []):
-                p.requires_grad_(True)
 
     def rebind(self) -> None:
         """Read the optimisers' state tensors (creating Adam's zeros where none exist yet,

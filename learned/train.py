@@ -480,7 +480,9 @@ def _saved_run(out: Path):
 
     try:
         saved = json.loads((out / "config.json").read_text())
-        return (Config.from_dict(saved["config"]), AssignWorldSpec.model_validate(saved["world"]),
+        config = dict(saved["config"])
+        config.setdefault("compile_update", False)  # saved before it existed: an eager run
+        return (Config.from_dict(config), AssignWorldSpec.model_validate(saved["world"]),
                 saved.get("command"))
     except (OSError, ValueError, KeyError, TypeError) as exc:  # pydantic's error is a ValueError
         raise InputError(f"{out}/config.json cannot be read ({type(exc).__name__}); the run"

@@ -2,6 +2,8 @@
 
 import io
 import json
+import os
+import shutil
 
 import numpy as np
 import pytest
@@ -30,38 +32,55 @@ def filled_learner(**overrides) -> Learner:
 
 
 def parameters(learner) -> list[torch.Tensor]:
-    nets = [learner.actor, learner.critic, learner.target_actor, learner.target_critic]
+    return [p for group in groups(learner).values() for p in group]
+
+
+def groups(learner) -> dict[str, list[torch.Tensor]]:
+    nets = {"actor": learner.actor, "critic": learner.critic,
+            "target_actor": learner.target_actor, "target_critic": learner.target_critic}
     if learner.scheduler is not None:
-        nets.append(learner.scheduler)
-    return [p.detach().clone() for net in nets for p in net.parameters()]
+        nets["scheduler"] = learner.scheduler
+    return {name: [p.detach().clone() for p in net.parameters()] for name, net in nets.items()}
 
 
-@pytest.mark.parametrize("overrides", [dict(algorithm="att-sched", actor_reward="task"),
+needs_a_compiler = pytest.mark.skipif(
+    not any(shutil.which(c) for c in (os.environ.get("CXX", "g++"), "g++", "clang++")),
+    reason="no C++ compiler: updates run eagerly (the fallback test covers that)")
+
+
+@needs_a_compiler
+@pytest.mark.parametrize("overrides", [dict(algorithm="att-sched"),
+                                       dict(algorithm="att-sched", actor_reward="task"),
+                                       dict(algorithm="att-sched", grad_clip=0.01),
                                        dict(algorithm="maddpg")],
-                         ids=["att-sched-task-reward", "maddpg"])
+                         ids=["att-sched", "att-sched-task-reward", "att-sched-clipping",
+                              "maddpg"])
 def test_the_compiled_update_is_the_eager_update_to_float_rounding(overrides):
     eager = filled_learner(compile_update=False, **overrides)
     compiled = filled_learner(compile_update=True, **overrides)
     assert (eager.prepare_update(), compiled.prepare_update()) == ("eager", "compiled")
-    start = parameters(eager)
-    assert all(torch.equal(a, b) for a, b in zip(start, parameters(compiled), strict=True))
+    start = groups(eager)
+    assert all(torch.equal(a, b) for a, b in zip(parameters(eager), parameters(compiled),
+                                                 strict=True))
     for _ in range(3):
         stats = {"eager": UpdateStats(), "compiled": UpdateStats()}
         eager.update(stats["eager"])
         compiled.update(stats["compiled"])
         for name in ("critic_loss", "actor_loss", "scheduler_loss"):
             a, b = getattr(stats["eager"], name), getattr(stats["compiled"], name)
-            assert b == pytest.approx(a, rel=1e-3, abs=1e-5), name
-    # Every parameter moved, and all moved the same way: a wrong step (a sign, the critic
-    # before its step) differs by about a whole Adam step (lr) in many entries. Summed
-    # over all entries, since Adam turns a gradient that is 0 in one and 1e-9 in the
-    # other (a unit dead on all but a few rows) into a step of either 0 or nearly lr.
-    moved = diff = 0.0
-    for before, a, b in zip(start, parameters(eager), parameters(compiled), strict=True):
-        assert (a - before).abs().sum() > 0
-        moved += float((a - before).abs().sum())
-        diff += float((a - b).abs().sum())
-    assert diff < 0.01 * moved
+            assert b == pytest.approx(a, rel=1e-5, abs=1e-7), name
+    # Each network moved, and the same way (measured: 1e-7 of its move; a missed clip or
+    # a wrong constant differs by 1e-3 and more). The scheduler's bound is looser: Adam
+    # turns a gradient that is 0 in one and 1e-9 in the other (a unit alive on one row of
+    # the batch) into a step of 0 or nearly lr, which moves its few weights unequally.
+    after = {"eager": groups(eager), "compiled": groups(compiled)}
+    for name, before in start.items():
+        moved = sum(float((a - b).abs().sum()) for a, b in zip(after["eager"][name], before,
+                                                              strict=True))
+        diff = sum(float((a - b).abs().sum()) for a, b in zip(
+            after["eager"][name], after["compiled"][name], strict=True))
+        assert moved > 0, name
+        assert diff < (1e-2 if name == "scheduler" else 1e-4) * moved, name
     assert all(torch.equal(a, b) for a, b in zip(
         eager.gen.get_state(), compiled.gen.get_state(), strict=True))  # the same batches
 
@@ -94,6 +113,7 @@ def test_the_graphs_adam_and_clip_are_torchs():
             torch.testing.assert_close(q, p.detach(), rtol=1e-5, atol=1e-6)  # steps are ~lr = 1e-2
 
 
+@needs_a_compiler
 def test_the_optimisers_state_is_torchs_so_checkpoints_and_resumes_are_unchanged():
     compiled = filled_learner(compile_update=True)
     compiled.prepare_update()
@@ -112,6 +132,7 @@ def test_the_optimisers_state_is_torchs_so_checkpoints_and_resumes_are_unchanged
                                                  strict=True))
 
 
+@needs_a_compiler
 def test_a_compiled_run_resumed_equals_an_uninterrupted_one_and_records_its_updates(tmp_path):
     config = Config(**{**SMALL, "learning_starts": 32, "episodes": 24})
     whole = train(config, WORLD, tmp_path / "whole", quiet=True)
@@ -126,21 +147,41 @@ def test_a_compiled_run_resumed_equals_an_uninterrupted_one_and_records_its_upda
             "compiled"]
 
 
-def test_a_failed_compile_falls_back_to_the_eager_update_and_says_so(monkeypatch):
-    def fail(self, batch):
+@pytest.mark.parametrize("where", ["torch.compile", "compiling"])
+def test_a_failed_compile_falls_back_to_the_eager_update_and_says_so(monkeypatch, where):
+    def fail(*args, **kwargs):
         raise RuntimeError("no C++ compiler\nmore detail")
 
-    monkeypatch.setattr(compiled_update.CompiledUpdate, "compile_now", fail)
+    if where == "torch.compile":  # e.g. a Python version torch.compile does not support
+        monkeypatch.setattr(compiled_update.torch, "compile", fail)
+    else:
+        monkeypatch.setattr(compiled_update.CompiledUpdate, "compile_now", fail)
     learner = filled_learner(compile_update=True)
     before = parameters(learner)
     assert learner.prepare_update() == ("eager (torch.compile failed: RuntimeError: no C++"
                                         " compiler)")
     assert learner.compiled is None
-    assert all(p.requires_grad for p in learner.actor.parameters())
+    assert all(p.requires_grad for net in (learner.actor, learner.critic, learner.scheduler)
+               for p in net.parameters())
     stats = UpdateStats()
     learner.update(stats)
     assert np.isfinite(stats.critic_loss)
     assert any(not torch.equal(a, b) for a, b in zip(before, parameters(learner), strict=True))
+
+
+def test_a_run_saved_before_the_compiled_update_resumes_eagerly(tmp_path, capsys):
+    config = Config(**{**SMALL, "learning_starts": 32, "episodes": 24, "compile_update": False})
+    run = tmp_path / "old"
+    train(config, WORLD, run, quiet=True, stop_after=1)
+    meta = json.loads((run / "config.json").read_text())
+    del meta["config"]["compile_update"], meta["update"]  # as older code wrote it
+    (run / "config.json").write_text(json.dumps(meta))
+    from learned.train import main
+
+    assert main("att-sched", ["--resume", "--out", str(run), "--quiet"]) == 0
+    assert "warning" not in capsys.readouterr().err
+    meta = json.loads((run / "config.json").read_text())
+    assert meta["config"]["compile_update"] is False and meta["update"] == ["eager"]
 
 
 @pytest.mark.parametrize("overrides", [dict(scheduler_loss="cost"), dict(decode="hungarian"),
