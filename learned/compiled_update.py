@@ -30,7 +30,10 @@ import torch
 from torch import nn
 from torch.func import grad_and_value
 
+from learned.attsched import Learner, paper_scheduler_loss, scheduled_features, softmax_small
+
 Params = list[torch.Tensor]
+critic_input = Learner._critic_input
 
 
 def covers(config) -> bool:
@@ -64,12 +67,6 @@ def scheduler_logits(params: Params, robots: torch.Tensor, tasks: torch.Tensor,
     q = torch.relu(torch.relu(robots @ rw.T + rb) @ qw.T + qb)
     k = torch.relu(torch.relu(tasks @ tw.T + tb) @ kw.T + kb)
     return torch.matmul(q * w[0], k.transpose(1, 2)) / math.sqrt(query_units)
-
-
-def scheduled_features(robots, tasks, assigned) -> torch.Tensor:
-    """``attsched.scheduled_features``: T^sch (B, n, 3) of the assigned tasks (B, n)."""
-    picked = torch.gather(tasks, 1, assigned[..., None].expand(-1, -1, tasks.shape[-1]))
-    return torch.cat([picked[..., :2] - robots[..., :2], picked[..., 2:]], dim=-1)
 
 
 def _per_robot_clip(grads: Params, n: int, max_norm: float) -> Params:
@@ -148,11 +145,11 @@ def _critic_step(nets, adam, batch, hp, sched, next_sched):
         [batch["next_obs"], next_sched], -1)
     next_action = torch.tanh(mlp(nets["target_actor"], next_in.transpose(0, 1))
                              ).transpose(0, 1)
-    next_x = _critic_input(batch["next_obs"], next_action, next_sched)
+    next_x = critic_input(batch["next_obs"], next_action, next_sched)
     reward = (batch["robot_reward"].T[:, :, None] if hp["task_reward"]
               else batch["reward"][None, :, None])
     target = reward + hp["gamma"] * mlp(nets["target_critic"], next_x.expand(n, -1, -1))
-    x = _critic_input(batch["obs"], batch["action"], sched).expand(n, -1, -1)
+    x = critic_input(batch["obs"], batch["action"], sched).expand(n, -1, -1)
 
     def loss_of(params):
         return ((mlp(params, x) - target) ** 2).mean(dim=(1, 2)).sum()
@@ -160,13 +157,6 @@ def _critic_step(nets, adam, batch, hp, sched, next_sched):
     grads, loss = grad_and_value(loss_of)(nets["critic"])
     grads = _per_robot_clip(grads, n, hp["grad_clip"])
     return _adam(nets["critic"], grads, adam["critic"], hp["lr"]), loss
-
-
-def _critic_input(obs, action, sched) -> torch.Tensor:
-    parts = [obs.flatten(1), action.flatten(1)]
-    if sched is not None:
-        parts.append(sched.flatten(1))
-    return torch.cat(parts, dim=1)
 
 
 def _actor_step(actor: Params, critic: Params, state, batch, hp, now_sched):
@@ -202,8 +192,7 @@ def _scheduler_step(scheduler: Params, state, robots, tasks, hp):
 
     def loss_of(params):
         logits = scheduler_logits(params, robots, tasks, hp["query_units"])
-        delta = torch.softmax(logits.transpose(1, 2), dim=1).transpose(1, 2)
-        return ((delta.mean(dim=1) - priority) ** 2).sum()
+        return paper_scheduler_loss(softmax_small(logits), priority)
 
     grads, loss = grad_and_value(loss_of)(scheduler)
     return _adam(scheduler, grads, state, hp["lr"]), loss

@@ -144,26 +144,34 @@ class _Run:
         self.meta = {"format": FORMAT, "algorithm": config.algorithm,
                      "config": config.to_dict(), "dims": dims.__dict__,
                      "world": world.model_dump(mode="json"), "command": command,
-                     "mkl_kernels": self._kernels(resume),
-                     "update": self._update_modes(resume, quiet)}
+                     **self._part_records(resume, quiet)}
         self.started, self.cpu_started = time.perf_counter(), time.process_time()
 
-    def _kernels(self, resume: bool) -> list[str]:
-        """config.json's ``mkl_kernels``: the saved run's, and this process's if they differ
-        (a resume on other kernels also warns)."""
+    def _part_records(self, resume: bool, quiet: bool) -> dict[str, list[str]]:
+        """config.json's ``mkl_kernels`` and ``update``, from the saved run's (read once)."""
+        saved: dict[str, Any] | None = None
+        if resume:
+            try:
+                saved = json.loads((self.out / "config.json").read_text())
+            except (OSError, ValueError):
+                saved = {}
+            saved = saved if isinstance(saved, dict) else {}
+        return {"mkl_kernels": self._kernels(saved), "update": self._update_modes(saved, quiet)}
+
+    def _kernels(self, saved: dict[str, Any] | None) -> list[str]:
+        """config.json's ``mkl_kernels``: the saved run's (``saved``: its config.json, None
+        for a fresh run), and this process's if they differ (a resume on other kernels also
+        warns)."""
         from learned.mkl_kernels import use_isa_kernels
 
         now = use_isa_kernels()
-        if not resume:
+        if saved is None:
             return [now]
-        try:
-            saved = kernels_of(json.loads((self.out / "config.json").read_text()))
-        except (OSError, ValueError):
-            saved = ["unrecorded"]
-        _warn_if_other_kernels(saved, self.out)
-        return saved if saved[-1] == now else [*saved, now]
+        kernels = kernels_of(saved)
+        _warn_if_other_kernels(kernels, self.out)
+        return kernels if kernels[-1] == now else [*kernels, now]
 
-    def _update_modes(self, resume: bool, quiet: bool) -> list[str]:
+    def _update_modes(self, saved_meta: dict[str, Any] | None, quiet: bool) -> list[str]:
         """config.json's ``update``: how each part of the run updated ("compiled", "eager"
         or "eager (torch.compile failed: ...)"; runs saved before it was recorded were
         eager; a run too short to update has none). Compiles now if this part updates;
@@ -171,12 +179,8 @@ class _Run:
         from learned.compiled_update import covers
 
         saved: list[str] = []
-        if resume:
-            try:
-                saved = json.loads((self.out / "config.json").read_text()).get("update",
-                                                                               ["eager"])
-            except (OSError, ValueError, AttributeError):
-                saved = ["eager"]
+        if saved_meta is not None:
+            saved = saved_meta.get("update", ["eager"])
             saved = saved if isinstance(saved, list) else ["eager"]
         config = self.config
         transitions = -(-config.episodes // config.n_envs) * config.n_envs * self.env.steps

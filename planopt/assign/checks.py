@@ -56,8 +56,8 @@ def estimate(scenario: RobotAssignmentScenario, category: str = "heuristic") -> 
     step_s = b * pairs * SECONDS_PER_PAIR_STEP + SECONDS_PER_STEP
     decide_s = b * rounds * (n * max(tasks, 1) * SECONDS_PER_DECISION_PAIR
                              + SECONDS_PER_DECISION)
-    floor_bytes, floor_s = _floor_cost(scenario)
-    sequence_bytes, sequence_s = _sequence_cost(scenario)
+    floor_bytes, floor_s = _floor_cost(scenario, rounds)
+    sequence_bytes, sequence_s = _sequence_cost(scenario, rounds)
     searched = (b * rounds * scenario.solver.time_limit  # guided local search: to its limit
                 if world.serve == "sequence" and scenario.solver.name == "routing" and tasks
                 else 0.0)
@@ -88,14 +88,14 @@ def estimate(scenario: RobotAssignmentScenario, category: str = "heuristic") -> 
                     time_field=time[1], time_detail=time[2])
 
 
-def _sequence_cost(scenario: RobotAssignmentScenario) -> tuple[float, float]:
-    """(bytes, seconds) of serving in sequence beyond the decisions' own: the routing LP
-    bound of every decision, and milp's circuit model (0, 0 serving once)."""
+def _sequence_cost(scenario: RobotAssignmentScenario, rounds: int) -> tuple[float, float]:
+    """(bytes, seconds) of serving in sequence beyond the decisions' own, over ``rounds``
+    decision rounds: the routing LP bound of every decision, and milp's circuit model
+    (0, 0 serving once)."""
     world = scenario.world
     if world.serve != "sequence":
         return 0.0, 0.0
     n, tasks = world.robot_count, needing_count(world)
-    rounds = len(decision_steps(world.steps, scenario.solver.reassign_every))
     # the tasks left shrink as machines are served, and both costs grow as their square:
     # round r of R is counted with ((R - r) / R)^2 of the first round's
     shrink = sum(((rounds - r) / rounds) ** 2 for r in range(rounds))
@@ -109,8 +109,9 @@ def _sequence_cost(scenario: RobotAssignmentScenario) -> tuple[float, float]:
     return memory, seconds
 
 
-def _floor_cost(scenario: RobotAssignmentScenario) -> tuple[float, float]:
-    """(bytes, seconds) of the path grids and the path controller (0, 0 without them).
+def _floor_cost(scenario: RobotAssignmentScenario, rounds: int) -> tuple[float, float]:
+    """(bytes, seconds) of the path grids and the path controller (0, 0 without them) over
+    ``rounds`` decision rounds.
     One grid per distinct machine layout (every episode's for a random layout), with a
     distance field per machine in the worst case."""
     import numpy as np
@@ -131,7 +132,6 @@ def _floor_cost(scenario: RobotAssignmentScenario) -> tuple[float, float]:
     memory = fields * 8.0 + layouts * nodes * 17 * 16.0          # fields, 16-neighbour graph
     if world.serve == "sequence" and world.cost == "path":
         # every decision reads the task-to-task distances off the fields
-        rounds = len(decision_steps(steps, solver.reassign_every))
         seconds += b * rounds * tasks * tasks * SECONDS_PER_BETWEEN_PAIR
         memory += tasks * tasks * 8.0 * 3
     # service points: each machine against the machines within reach of its points
