@@ -4,6 +4,8 @@ import io
 import json
 import os
 import shutil
+import sysconfig
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -43,9 +45,12 @@ def groups(learner) -> dict[str, list[torch.Tensor]]:
     return {name: [p.detach().clone() for p in net.parameters()] for name, net in nets.items()}
 
 
+# inductor builds its CPU kernels with a C++ compiler against the Python headers
 needs_a_compiler = pytest.mark.skipif(
-    not any(shutil.which(c) for c in (os.environ.get("CXX", "g++"), "g++", "clang++")),
-    reason="no C++ compiler: updates run eagerly (the fallback test covers that)")
+    not any(shutil.which(c) for c in (os.environ.get("CXX", "g++"), "g++", "clang++"))
+    or not (Path(sysconfig.get_paths()["include"]) / "Python.h").is_file(),
+    reason="no C++ compiler or Python headers: updates run eagerly (the fallback test"
+           " covers that)")
 
 
 @needs_a_compiler
