@@ -16,6 +16,13 @@ So a compiled run is not bit for bit an eager one, and each is reproducible on i
 The parameters, the optimisers' ``exp_avg``/``exp_avg_sq``/``step`` tensors and the targets
 are updated in place, so ``Learner.training_state`` and resuming do not change.
 
+Once compiled, inductor's graph is called directly rather than through dynamo: dynamo's
+guards check each of the graph's ~100 input tensors on every call, which cost 7-13 % of
+an update here, and they check only what does not change from one update to the next.
+``CompiledUpdate`` checks those layouts itself, once after each load of the optimisers'
+state and per call for the batch, and otherwise goes through dynamo. Both calls run the
+same kernels on the same tensors: the results are the same bit for bit (tested).
+
 Covered: MADDPG, and att-sched with the paper's scheduler loss, argmax decoding and one
 scheduler step per update (the Table-1 configuration). The cost-aware and optimal losses
 and Hungarian decoding solve assignments in numpy inside the update, so they stay eager.
@@ -201,6 +208,40 @@ def _scheduler_step(scheduler: Params, state, robots, tasks, hp):
 # ------------------------------------------------------------------- binding to a Learner
 
 
+# Inductor's graphs by what they were compiled for (``_key``), each with where its inputs
+# are among ``CompiledUpdate``'s (state + the batch's values): so the graph can be called
+# without dynamo's per-call guards, also when dynamo reuses a graph compiled for another
+# learner of the same shapes. One backend for all learners: dynamo recompiles for a new one.
+_GRAPHS: dict[tuple, tuple[Any, list[int]]] = {}
+_COMPILING: list[tuple[list[torch.Tensor], tuple]] = []  # the inputs and key being compiled
+
+
+def _inductor(graph_module, example_inputs):
+    """torch.compile's inductor backend, recording the graph in ``_GRAPHS``."""
+    from torch._inductor.compile_fx import compile_fx
+
+    graph = compile_fx(graph_module, example_inputs)
+    if _COMPILING:
+        inputs, key = _COMPILING[-1]
+        position = {id(t): k for k, t in enumerate(inputs)}
+        if all(id(t) in position for t in example_inputs):
+            _GRAPHS[key] = (graph, [position[id(t)] for t in example_inputs])
+    return graph
+
+
+def _layout(t: torch.Tensor) -> tuple:
+    """What a compiled graph assumes of an input tensor."""
+    return (type(t), t.shape, t.stride(), t.dtype, t.device, t.storage_offset(),
+            t.requires_grad)
+
+
+def _key(inputs: list[torch.Tensor], hp: dict[str, Any]) -> tuple:
+    """What dynamo guards a graph on, for our inputs: their layouts, the constants and the
+    global state that changes a graph (grad mode, default dtype)."""
+    return (tuple(_layout(t) for t in inputs), tuple(sorted((k, repr(v)) for k, v in hp.items())),
+            torch.is_grad_enabled(), torch.get_default_dtype())
+
+
 def release(learner) -> None:
     """Give ``learner``'s trained networks back to autograd (the eager update takes over,
     e.g. after compiling failed part-way through ``CompiledUpdate``)."""
@@ -236,8 +277,13 @@ class CompiledUpdate:
             for p in params:
                 p.requires_grad_(False)
         self.adam: dict[str, tuple] = {}
+        self.state: list[torch.Tensor] = []  # nets' then adam's tensors, flattened in order
+        self.graph = None  # inductor's graph, called directly once ``order`` is known
+        self.order: list[int] | None = None  # graph input k is (state + batch)[order[k]]
+        self.batch_keys: list[str] = []
+        self.layout: list[tuple] = []  # what the graph assumes of state + batch
         self.rebind()
-        self.function = torch.compile(update, fullgraph=True, dynamic=False)
+        self.function = torch.compile(update, fullgraph=True, dynamic=False, backend=_inductor)
 
     def rebind(self) -> None:
         """Read the optimisers' state tensors (creating Adam's zeros where none exist yet,
@@ -252,10 +298,23 @@ class CompiledUpdate:
                 states.append(state)
             self.adam[name] = tuple([s[key] for s in states]
                                     for key in ("exp_avg", "exp_avg_sq", "step"))
+        self.state = _flat_state(self.nets, self.adam)
+        if self.order is not None and not self._matches(self.state, 0):
+            self.order = None  # loaded tensors of another layout: let dynamo guard them
 
     def __call__(self, batch: dict[str, torch.Tensor]) -> tuple[float, float, float]:
-        """One update on a replay sample; returns (critic, actor, scheduler) losses."""
-        losses = self.function(self.nets, self.adam, batch, self.hp)
+        """One update on a replay sample; returns (critic, actor, scheduler) losses.
+
+        Once compiled, the graph is called directly (module docstring): dynamo's guards
+        would re-check only what does not change between updates, the same tensors of
+        the same layouts, which ``rebind`` checks after a load; the batch is checked
+        here."""
+        if (self.order is not None and sorted(batch) == self.batch_keys
+                and torch.is_grad_enabled()
+                and self._matches([batch[key] for key in self.batch_keys], len(self.state))):
+            losses = self._call_graph(self.state, batch)
+        else:
+            losses = self.function(self.nets, self.adam, batch, self.hp)
         return tuple(float(loss) for loss in losses)
 
     def compile_now(self, batch: dict[str, torch.Tensor]) -> None:
@@ -266,4 +325,35 @@ class CompiledUpdate:
         nets = {k: [nn.Parameter(p.detach().clone(), requires_grad=False) for p in v]
                 for k, v in self.nets.items()}
         adam = {k: tuple([t.clone() for t in ts] for ts in v) for k, v in self.adam.items()}
-        self.function(nets, adam, batch, self.hp)
+        copies = _flat_state(nets, adam)
+        self.batch_keys = sorted(batch)
+        inputs = copies + [batch[key] for key in self.batch_keys]
+        key = _key(inputs, self.hp)
+        _COMPILING.append((inputs, key))
+        try:
+            self.function(nets, adam, batch, self.hp)
+        finally:
+            _COMPILING.pop()
+        self.layout = [_layout(t) for t in inputs]
+        self.graph, self.order = _GRAPHS.get(key, (None, None))
+        if self.order is None or not self._matches(self.state, 0):
+            self.order = None
+            return
+        try:  # once more on the copies, called as __call__ will call it
+            self._call_graph(copies, batch)
+        except Exception:  # noqa: BLE001 - a calling convention this torch does not have
+            self.order = None
+
+    def _call_graph(self, state: list[torch.Tensor], batch: dict[str, torch.Tensor]):
+        inputs = state + [batch[key] for key in self.batch_keys]
+        return self.graph(*[inputs[k] for k in self.order])
+
+    def _matches(self, tensors: list[torch.Tensor], start: int) -> bool:
+        """Whether ``tensors`` have the layouts compiled at positions start, start + 1, ..."""
+        return (start + len(tensors) <= len(self.layout)
+                and all(_layout(t) == self.layout[start + i] for i, t in enumerate(tensors)))
+
+
+def _flat_state(nets: dict[str, Params], adam: dict[str, tuple]) -> list[torch.Tensor]:
+    return [t for params in nets.values() for t in params] + [
+        t for lists in adam.values() for ts in lists for t in ts]

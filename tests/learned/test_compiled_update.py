@@ -90,6 +90,49 @@ def test_the_compiled_update_is_the_eager_update_to_float_rounding(overrides):
         eager.gen.get_state(), compiled.gen.get_state(), strict=True))  # the same batches
 
 
+@needs_a_compiler
+@pytest.mark.parametrize("algorithm", ["att-sched", "maddpg"])
+def test_the_graph_called_directly_is_the_graph_called_through_dynamo(algorithm):
+    direct = filled_learner(compile_update=True, algorithm=algorithm)
+    guarded = filled_learner(compile_update=True, algorithm=algorithm)
+    direct.prepare_update()
+    guarded.prepare_update()
+    assert direct.compiled.order is not None  # the direct call is what training uses
+    guarded.compiled.order = None  # every call through dynamo and its guards
+    for _ in range(3):
+        batch = direct.buffer.sample(direct.config.batch_size, direct.gen)
+        losses = (direct.compiled(batch),
+                  guarded.compiled({k: v.clone() for k, v in batch.items()}))
+        assert losses[0] == losses[1]
+        assert all(torch.equal(a, b) for a, b in zip(
+            direct.compiled.state, guarded.compiled.state, strict=True))
+    assert float(direct.actor_opt.state[next(direct.actor.parameters())]["step"]) == 3.0
+
+
+@needs_a_compiler
+def test_tensors_of_another_layout_go_through_dynamos_guards():
+    learner = filled_learner(compile_update=True)
+    learner.prepare_update()
+    compiled = learner.compiled
+    batch = learner.buffer.sample(learner.config.batch_size, learner.gen)
+    strided = {k: v.repeat_interleave(2, 0)[::2] if k == "obs" else v for k, v in batch.items()}
+    assert strided["obs"].stride() != batch["obs"].stride()
+    called = []
+    compiled.function = lambda *args: called.append(args) or (torch.zeros(()),) * 3
+    for odd in (strided, {k: v for k, v in batch.items() if k != "reward"},
+                {k: v[:-1] for k, v in batch.items()}):
+        compiled(odd)
+    assert len(called) == 3
+    # an optimiser state loaded in other strides (the direct call would read it wrongly)
+    weight = next(learner.critic.parameters())
+    state = learner.critic_opt.state[weight]
+    state["exp_avg"] = state["exp_avg"].transpose(1, 2).contiguous().transpose(1, 2)
+    compiled.rebind()
+    assert compiled.order is None
+    compiled(batch)
+    assert len(called) == 4
+
+
 def test_the_graphs_adam_and_clip_are_torchs():
     from learned.attsched import _per_robot_clip
 
