@@ -5,8 +5,12 @@ from __future__ import annotations
 from ortools.sat.python import cp_model
 
 
-def cp_solver(time_limit: float, workers: int = 1) -> cp_model.CpSolver:
-    """A CP-SAT solver with a time limit (s, > 0) and ``workers`` search workers.
+def cp_solver(time_limit: float, workers: int = 1, seed: int | None = None
+              ) -> cp_model.CpSolver:
+    """A CP-SAT solver with a time limit (s, > 0), ``workers`` search workers and, unless
+    None, ``seed`` (>= 0) as its random seed: CP-SAT's is a 32-bit int, so a larger seed
+    is taken modulo 2**31 (a scenario's seed may be any non-negative int; those below
+    2**31 are passed unchanged).
 
     Why ``catch_sigint_signal`` off: CP-SAT otherwise takes Ctrl-C for itself (it ends the
     search as if its time were up, so the run carries on) and leaves SIGINT at the
@@ -17,4 +21,6 @@ def cp_solver(time_limit: float, workers: int = 1) -> cp_model.CpSolver:
     solver.parameters.max_time_in_seconds = float(time_limit)
     solver.parameters.num_workers = int(workers)
     solver.parameters.catch_sigint_signal = False
+    if seed is not None:
+        solver.parameters.random_seed = int(seed) % 2**31
     return solver

@@ -289,3 +289,13 @@ def test_bad_input_is_exit_2_even_when_stderr_cannot_take_the_error():
         run = subprocess.run([sys.executable, "-m", "planopt", "validate", "/nonexistent.yaml"],
                              stderr=full, stdout=subprocess.DEVNULL)
     assert run.returncode == 2
+
+
+@pytest.mark.parametrize(("scenario", "solver"), [(SMALL, "milp"),
+                                                  ("jobshop.yaml", "milp"),
+                                                  ("jobshop.yaml", "routing")])
+def test_a_seed_beyond_cp_sats_32_bits_runs_the_exact_solvers(scenario, solver, tmp_path):
+    # CP-SAT's random_seed is an int32: 2**70 once raised a TypeError from inside OR-Tools
+    path = str(SCENARIO_DIR / scenario)
+    assert main(["solve", path, "--solver", solver, "--seed", str(2 ** 70), "--steps", "2",
+                 "--quiet", "--out", str(tmp_path / "r.json")]) == 0

@@ -215,13 +215,12 @@ class MilpSolver:
 
         n = problem.n_robots
         solver = cp_solver(max(self.time_limit - (time.perf_counter() - started), 0.01),
-                           self.num_workers)
+                           self.num_workers, seed=self.seed)
         # The assignment LP is integral, so the root LP does the work: presolve only costs
         # time here (50 x 50 with side constraints: ~6 s with it, ~0.4 s without), and the
         # full linearisation lets the LP see every constraint.
         solver.parameters.cp_model_presolve = False
         solver.parameters.linearization_level = 2
-        solver.parameters.random_seed = self.seed
         code = solver.solve(model)
         info = {"cp_sat_status": solver.status_name(code), "variables": len(x)}
         if code == cp_model.INFEASIBLE or code == cp_model.MODEL_INVALID:

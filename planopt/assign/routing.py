@@ -331,8 +331,8 @@ def exact_routes(problem: RoutingProblem, time_limit: float, seed: int = 0,
     if hint is not None:
         _hint_circuit(circuit, problem, scaled, hint)
     # the model's build counts against the limit: a decision keeps to solver.time_limit
-    solver = cp_solver(max(time_limit - (time.perf_counter() - started), 0.01), workers)
-    solver.parameters.random_seed = int(seed)
+    solver = cp_solver(max(time_limit - (time.perf_counter() - started), 0.01), workers,
+                       seed=seed)
     status = solver.solve(circuit.model)
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         # The circuit always exists (n >= 1), so no answer means the time ran out.

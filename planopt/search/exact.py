@@ -191,12 +191,11 @@ class MilpSolver:
                                           and model.n_paths > _LP_FIXING_PATHS)
 
     def _cp_solver(self, budget: float) -> cp_model.CpSolver:
-        solver = cp_solver(budget, self.workers)
+        solver = cp_solver(budget, self.workers, seed=self.seed)
         prm = solver.parameters
         if self.workers > 1:  # CP-SAT's default portfolio gives its LP worker no cover rows
             prm.subsolvers.extend(["max_lp", "pseudo_costs"])
         prm.cp_model_probing_level = 0  # probing costs more than it saves on these models
-        prm.random_seed = self.seed
         prm.relative_gap_limit = self.relative_gap
         prm.absolute_gap_limit = 0.5  # integer objective: a gap below 1 is a proof
         prm.log_search_progress = self.log
