@@ -310,6 +310,14 @@ class MachineSpec(_Spec):
 
     _check_pos = field_validator("pos")(classmethod(lambda cls, v: _in_arena(v)))
 
+    @model_validator(mode="after")
+    def _priority_needs_a_need(self) -> MachineSpec:
+        if self.priority and not self.needs:  # it would be ignored, so it is a slip
+            raise _FieldErrors([(("priority",), f"priority {self.priority:g} counts only for"
+                                 " a machine that needs material: set `needs: true` or"
+                                 " leave priority out")])
+        return self
+
 
 class MachineLayoutSpec(_Spec):
     """Machines generated per episode: on a rows x cols grid, or ``count`` at random.
@@ -335,6 +343,21 @@ class MachineLayoutSpec(_Spec):
             return self.count
         return self.rows * self.cols
 
+    def _unused_fields(self) -> list[tuple[str, str]]:
+        """(field, message) for each field given that this layout would ignore."""
+        if self.layout == "rows":
+            unused = {"count": "count is for layout random (a rows grid has rows x cols"
+                               " machines)"}
+        else:
+            unused = {name: f"{name} fixes a rows grid's pitch; layout random places the"
+                            " machines at random" for name in ("aisle", "spacing")}
+            if self.count is not None:
+                unused.update({name: f"{name} is not used: layout random places `count`"
+                                     " machines" for name in ("rows", "cols")})
+        # a saved scenario writes every field, so a default value counts as not given
+        return [(name, message + ": leave it out") for name, message in unused.items()
+                if getattr(self, name) != type(self).model_fields[name].default]
+
     @property
     def pitch(self) -> tuple[float, float] | None:
         """(along a row, between rows): centre distances of a ``rows`` grid fixed by
@@ -351,7 +374,7 @@ class MachineLayoutSpec(_Spec):
 
     @model_validator(mode="after")
     def _needing_fits(self) -> MachineLayoutSpec:
-        problems = []
+        problems = [((name,), message) for name, message in self._unused_fields()]
         if self.needing > self.machine_count:
             problems.append((("needing",), f"{self.needing} needing machines but only"
                              f" {self.machine_count} machines"))

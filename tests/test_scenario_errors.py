@@ -111,6 +111,17 @@ CASES = {
                                      "solver.time_limit", "write 1.0e+3"),
     "more targets than cells": (with_change("world.targets.count", 500),
                                 "world.targets.count", "the calibrated prior"),
+    "priority without a need": ({"kind": "robot_assignment", "world": {
+        "robots": [[0, -0.9]], "machines": [{"pos": [0, 0], "needs": True, "priority": 1},
+                                            {"pos": [0.5, 0], "priority": 2}]}},
+                                "world.machines[1].priority", "set `needs: true`"),
+    "count with a rows grid": ({"kind": "robot_assignment",
+                                "world": {"machines": {"layout": "rows", "count": 5}}},
+                               "world.machines.count", "count is for layout random"),
+    "aisle with random machines": ({"kind": "robot_assignment", "world": {"machines": {
+        "layout": "random", "aisle": 0.3}}}, "world.machines.aisle", "layout random places"),
+    "rows beside count": ({"kind": "robot_assignment", "world": {"machines": {
+        "layout": "random", "count": 4, "rows": 3}}}, "world.machines.rows", "is not used"),
     "trapped start": (with_change("world.uavs", [{"type": "radar", "start": [9, 9],
                                                   "heading": 1}]), "world.uavs[0].heading",
                       "cannot keep flying"),
