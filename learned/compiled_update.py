@@ -16,12 +16,14 @@ So a compiled run is not bit for bit an eager one, and each is reproducible on i
 The parameters, the optimisers' ``exp_avg``/``exp_avg_sq``/``step`` tensors and the targets
 are updated in place, so ``Learner.training_state`` and resuming do not change.
 
-Once compiled, inductor's graph is called directly rather than through dynamo: dynamo's
-guards check each of the graph's ~100 input tensors on every call, which cost 7-13 % of
-an update here, and they check only what does not change from one update to the next.
-``CompiledUpdate`` checks those layouts itself, once after each load of the optimisers'
-state and per call for the batch, and otherwise goes through dynamo. Both calls run the
-same kernels on the same tensors: the results are the same bit for bit (tested).
+Once compiled, inductor's graph is called directly rather than through dynamo, whose
+guards check each of the graph's ~100 input tensors on every call: 7-13 % of an update
+here. ``CompiledUpdate`` checks what those guards would: the state's layouts and that no
+tensor is in it twice after each load of the optimisers' state; per call the batch's
+layouts and the process-wide settings a graph is compiled for (grad mode, thread count,
+default dtype, autocast, deterministic algorithms). When any differs, the call goes
+through dynamo, which finds or compiles the right graph. Both calls run the same kernels
+on the same tensors: the results are the same bit for bit (tested).
 
 Covered: MADDPG, and att-sched with the paper's scheduler loss, argmax decoding and one
 scheduler step per update (the Table-1 configuration). The cost-aware and optimal losses
@@ -31,6 +33,7 @@ and Hungarian decoding solve assignments in numpy inside the update, so they sta
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import torch
@@ -209,9 +212,10 @@ def _scheduler_step(scheduler: Params, state, robots, tasks, hp):
 
 
 # Inductor's graphs by what they were compiled for (``_key``), each with where its inputs
-# are among ``CompiledUpdate``'s (state + the batch's values): so the graph can be called
-# without dynamo's per-call guards, also when dynamo reuses a graph compiled for another
-# learner of the same shapes. One backend for all learners: dynamo recompiles for a new one.
+# are among ``CompiledUpdate``'s (state + the batch's values), so that the graph can be
+# called without dynamo, also when dynamo reuses a graph it compiled for another learner
+# of the same shapes. The backend is one function for all learners: a backend per learner
+# would make dynamo compile anew for each (and hit its recompile limit).
 _GRAPHS: dict[tuple, tuple[Any, list[int]]] = {}
 _COMPILING: list[tuple[list[torch.Tensor], tuple]] = []  # the inputs and key being compiled
 
@@ -235,11 +239,24 @@ def _layout(t: torch.Tensor) -> tuple:
             t.requires_grad)
 
 
+def _global_state() -> tuple:
+    """The process-wide settings a graph is compiled for (dynamo guards them): inductor
+    writes the thread count into its loops, and the default dtype into new tensors."""
+    return (torch.is_grad_enabled(), torch.get_num_threads(), torch.get_default_dtype(),
+            torch.is_autocast_enabled("cpu"), torch.are_deterministic_algorithms_enabled())
+
+
 def _key(inputs: list[torch.Tensor], hp: dict[str, Any]) -> tuple:
-    """What dynamo guards a graph on, for our inputs: their layouts, the constants and the
-    global state that changes a graph (grad mode, default dtype)."""
-    return (tuple(_layout(t) for t in inputs), tuple(sorted((k, repr(v)) for k, v in hp.items())),
-            torch.is_grad_enabled(), torch.get_default_dtype())
+    """What a graph is compiled for: the inputs' layouts, the constants and the global
+    state. Two calls with the same key get the same graph from dynamo."""
+    return (tuple(_layout(t) for t in inputs),
+            tuple(sorted((k, repr(v)) for k, v in hp.items())), _global_state())
+
+
+def _flat_state(nets: dict[str, Params], adam: dict[str, tuple]) -> list[torch.Tensor]:
+    """The nets' parameters, then the optimisers' state tensors, in a fixed order."""
+    return [t for params in nets.values() for t in params] + [
+        t for lists in adam.values() for ts in lists for t in ts]
 
 
 def release(learner) -> None:
@@ -256,7 +273,8 @@ class CompiledUpdate:
 
     Those parameters stop requiring gradients (the update writes them in place and takes
     its gradients with ``torch.func``), so the learner's eager steps are not used beside
-    it. Call ``rebind`` after the optimisers' state is loaded (it replaces their tensors)."""
+    it. Call ``rebind`` after the optimisers' state is loaded (it replaces their tensors).
+    ``hp`` holds the run's constants, compiled into the graph: they stay fixed."""
 
     def __init__(self, learner):
         config, dims = learner.config, learner.dims
@@ -277,17 +295,19 @@ class CompiledUpdate:
             for p in params:
                 p.requires_grad_(False)
         self.adam: dict[str, tuple] = {}
-        self.state: list[torch.Tensor] = []  # nets' then adam's tensors, flattened in order
-        self.graph = None  # inductor's graph, called directly once ``order`` is known
-        self.order: list[int] | None = None  # graph input k is (state + batch)[order[k]]
+        self.state: list[torch.Tensor] = []  # _flat_state of nets and adam
+        self.graph = None  # inductor's graph, once compiled
+        self.graph_input_positions: list[int] = []  # input k is (state + batch)[positions[k]]
         self.batch_keys: list[str] = []
         self.layout: list[tuple] = []  # what the graph assumes of state + batch
+        self.compiled_state: tuple = ()  # _global_state() when compiled
+        self.direct = False  # whether calls go to the graph directly (not through dynamo)
         self.rebind()
         self.function = torch.compile(update, fullgraph=True, dynamic=False, backend=_inductor)
 
     def rebind(self) -> None:
         """Read the optimisers' state tensors (creating Adam's zeros where none exist yet,
-        as its first step would)."""
+        as its first step would), and check them against the compiled graph's inputs."""
         for name, optimiser in self.optimisers.items():
             states = []
             for p in self.nets[name]:
@@ -299,19 +319,12 @@ class CompiledUpdate:
             self.adam[name] = tuple([s[key] for s in states]
                                     for key in ("exp_avg", "exp_avg_sq", "step"))
         self.state = _flat_state(self.nets, self.adam)
-        if self.order is not None and not self._matches(self.state, 0):
-            self.order = None  # loaded tensors of another layout: let dynamo guard them
+        self.direct = self.graph is not None and self._state_fits()
 
     def __call__(self, batch: dict[str, torch.Tensor]) -> tuple[float, float, float]:
         """One update on a replay sample; returns (critic, actor, scheduler) losses.
-
-        Once compiled, the graph is called directly (module docstring): dynamo's guards
-        would re-check only what does not change between updates, the same tensors of
-        the same layouts, which ``rebind`` checks after a load; the batch is checked
-        here."""
-        if (self.order is not None and sorted(batch) == self.batch_keys
-                and torch.is_grad_enabled()
-                and self._matches([batch[key] for key in self.batch_keys], len(self.state))):
+        Directly to the graph when everything dynamo would check fits (module docstring)."""
+        if self.direct and self._batch_fits(batch) and _global_state() == self.compiled_state:
             losses = self._call_graph(self.state, batch)
         else:
             losses = self.function(self.nets, self.adam, batch, self.hp)
@@ -334,26 +347,39 @@ class CompiledUpdate:
             self.function(nets, adam, batch, self.hp)
         finally:
             _COMPILING.pop()
-        self.layout = [_layout(t) for t in inputs]
-        self.graph, self.order = _GRAPHS.get(key, (None, None))
-        if self.order is None or not self._matches(self.state, 0):
-            self.order = None
+        self._find_graph(key, inputs, copies, batch)
+
+    def _find_graph(self, key: tuple, inputs: list[torch.Tensor], copies, batch) -> None:
+        """Take the graph dynamo ran on ``inputs`` (``_GRAPHS[key]``) for direct calls, if
+        one was recorded and calling it directly works (else every call goes through
+        dynamo, which is slower, not different)."""
+        if key not in _GRAPHS:
             return
+        self.graph, self.graph_input_positions = _GRAPHS[key]
+        self.layout, self.compiled_state = [_layout(t) for t in inputs], key[2]
         try:  # once more on the copies, called as __call__ will call it
             self._call_graph(copies, batch)
-        except Exception:  # noqa: BLE001 - a calling convention this torch does not have
-            self.order = None
+        except Exception as exc:  # noqa: BLE001 - a calling convention this torch lacks
+            self.graph = None
+            warnings.warn(f"the compiled update is called through dynamo ({type(exc).__name__}:"
+                          f" {exc}), about 10 % slower", RuntimeWarning, stacklevel=2)
+        self.direct = self.graph is not None and self._state_fits()
 
     def _call_graph(self, state: list[torch.Tensor], batch: dict[str, torch.Tensor]):
         inputs = state + [batch[key] for key in self.batch_keys]
-        return self.graph(*[inputs[k] for k in self.order])
+        return self.graph(*[inputs[k] for k in self.graph_input_positions])
 
-    def _matches(self, tensors: list[torch.Tensor], start: int) -> bool:
+    def _state_fits(self) -> bool:
+        """Whether the state has the compiled layouts and no tensor twice (dynamo guards
+        that its inputs do not alias: the graph would write one tensor twice)."""
+        return (len({id(t) for t in self.state}) == len(self.state)
+                and self._fits(self.state, 0))
+
+    def _batch_fits(self, batch: dict[str, torch.Tensor]) -> bool:
+        return (sorted(batch) == self.batch_keys
+                and self._fits([batch[key] for key in self.batch_keys], len(self.state)))
+
+    def _fits(self, tensors: list[torch.Tensor], start: int) -> bool:
         """Whether ``tensors`` have the layouts compiled at positions start, start + 1, ..."""
         return (start + len(tensors) <= len(self.layout)
                 and all(_layout(t) == self.layout[start + i] for i, t in enumerate(tensors)))
-
-
-def _flat_state(nets: dict[str, Params], adam: dict[str, tuple]) -> list[torch.Tensor]:
-    return [t for params in nets.values() for t in params] + [
-        t for lists in adam.values() for ts in lists for t in ts]

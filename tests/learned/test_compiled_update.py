@@ -90,6 +90,13 @@ def test_the_compiled_update_is_the_eager_update_to_float_rounding(overrides):
         eager.gen.get_state(), compiled.gen.get_state(), strict=True))  # the same batches
 
 
+def _through_dynamo(compiled) -> list:
+    """Replace ``compiled``'s dynamo-guarded call with a recorder; returns the record."""
+    called = []
+    compiled.function = lambda *args: called.append(args) or (torch.zeros(()),) * 3
+    return called
+
+
 @needs_a_compiler
 @pytest.mark.parametrize("algorithm", ["att-sched", "maddpg"])
 def test_the_graph_called_directly_is_the_graph_called_through_dynamo(algorithm):
@@ -97,8 +104,8 @@ def test_the_graph_called_directly_is_the_graph_called_through_dynamo(algorithm)
     guarded = filled_learner(compile_update=True, algorithm=algorithm)
     direct.prepare_update()
     guarded.prepare_update()
-    assert direct.compiled.order is not None  # the direct call is what training uses
-    guarded.compiled.order = None  # every call through dynamo and its guards
+    guarded.compiled.direct = False  # every call through dynamo and its guards
+    direct.compiled.function = None  # not called: every update goes to the graph directly
     for _ in range(3):
         batch = direct.buffer.sample(direct.config.batch_size, direct.gen)
         losses = (direct.compiled(batch),
@@ -110,27 +117,63 @@ def test_the_graph_called_directly_is_the_graph_called_through_dynamo(algorithm)
 
 
 @needs_a_compiler
-def test_tensors_of_another_layout_go_through_dynamos_guards():
+def test_what_dynamo_would_check_differently_goes_through_dynamo():
     learner = filled_learner(compile_update=True)
     learner.prepare_update()
     compiled = learner.compiled
+    called = _through_dynamo(compiled)
     batch = learner.buffer.sample(learner.config.batch_size, learner.gen)
+    compiled(batch)
+    assert called == []  # the batch it was compiled for: directly
     strided = {k: v.repeat_interleave(2, 0)[::2] if k == "obs" else v for k, v in batch.items()}
     assert strided["obs"].stride() != batch["obs"].stride()
-    called = []
-    compiled.function = lambda *args: called.append(args) or (torch.zeros(()),) * 3
     for odd in (strided, {k: v for k, v in batch.items() if k != "reward"},
                 {k: v[:-1] for k, v in batch.items()}):
         compiled(odd)
     assert len(called) == 3
-    # an optimiser state loaded in other strides (the direct call would read it wrongly)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(threads + 1)  # inductor writes the thread count into its loops
+    try:
+        compiled(batch)
+    finally:
+        torch.set_num_threads(threads)
+    assert len(called) == 4
+    # an optimiser state loaded in other strides, or holding one tensor twice
     weight = next(learner.critic.parameters())
     state = learner.critic_opt.state[weight]
-    state["exp_avg"] = state["exp_avg"].transpose(1, 2).contiguous().transpose(1, 2)
+    kept = state["exp_avg"]
+    state["exp_avg"] = kept.transpose(1, 2).contiguous().transpose(1, 2)
+    assert state["exp_avg"].stride() != kept.stride()
     compiled.rebind()
-    assert compiled.order is None
     compiled(batch)
-    assert len(called) == 4
+    state["exp_avg"] = state["exp_avg_sq"]
+    compiled.rebind()
+    compiled(batch)
+    assert len(called) == 6
+    state["exp_avg"] = kept.clone()  # the compiled layout again: directly again
+    compiled.rebind()
+    compiled(batch)
+    assert len(called) == 6
+
+
+@needs_a_compiler
+def test_a_state_loaded_after_compiling_keeps_the_direct_call():
+    compiled = filled_learner(compile_update=True)
+    compiled.prepare_update()
+    compiled.update(UpdateStats())
+    saved = io.BytesIO()
+    torch.save(compiled.training_state(), saved)
+    saved.seek(0)
+    again = filled_learner(compile_update=True)
+    again.prepare_update()
+    again.load_training_state(torch.load(saved, weights_only=True))
+    assert again.compiled.direct
+    called = _through_dynamo(again.compiled)
+    for learner in (compiled, again):
+        learner.update(UpdateStats())
+    assert called == []
+    assert all(torch.equal(a, b) for a, b in zip(parameters(compiled), parameters(again),
+                                                 strict=True))
 
 
 def test_the_graphs_adam_and_clip_are_torchs():
