@@ -221,7 +221,8 @@ _COMPILING: list[tuple[list[torch.Tensor], tuple]] = []  # the inputs and key be
 
 
 def _inductor(graph_module, example_inputs):
-    """torch.compile's inductor backend, recording the graph in ``_GRAPHS``."""
+    """torch.compile's inductor backend (``compile_fx`` is what its own "inductor" backend
+    calls), recording the graph in ``_GRAPHS``."""
     from torch._inductor.compile_fx import compile_fx
 
     graph = compile_fx(graph_module, example_inputs)

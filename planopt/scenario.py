@@ -373,7 +373,7 @@ class MachineLayoutSpec(_Spec):
         return dx, dy
 
     @model_validator(mode="after")
-    def _needing_fits(self) -> MachineLayoutSpec:
+    def _fields_fit_the_layout(self) -> MachineLayoutSpec:
         problems = [((name,), message) for name, message in self._unused_fields()]
         if self.needing > self.machine_count:
             problems.append((("needing",), f"{self.needing} needing machines but only"
