@@ -249,7 +249,7 @@ def _global_state() -> tuple:
 
 def _key(inputs: list[torch.Tensor], hp: dict[str, Any]) -> tuple:
     """What a graph is compiled for: the inputs' layouts, the constants and the global
-    state. Two calls with the same key get the same graph from dynamo."""
+    state, as dynamo guards them (so a call of another key goes through dynamo)."""
     return (tuple(_layout(t) for t in inputs),
             tuple(sorted((k, repr(v)) for k, v in hp.items())), _global_state())
 
