@@ -279,7 +279,6 @@ class CompiledUpdate:
 
     def __init__(self, learner):
         config, dims = learner.config, learner.dims
-        self.learner = learner
         self.nets = {"actor": list(learner.actor.parameters()),
                      "critic": list(learner.critic.parameters()),
                      "target_actor": list(learner.target_actor.parameters()),
@@ -348,16 +347,17 @@ class CompiledUpdate:
             self.function(nets, adam, batch, self.hp)
         finally:
             _COMPILING.pop()
-        self._find_graph(key, inputs, copies, batch)
+        self._find_graph(key, copies, batch)
 
-    def _find_graph(self, key: tuple, inputs: list[torch.Tensor], copies, batch) -> None:
-        """Take the graph dynamo ran on ``inputs`` (``_GRAPHS[key]``) for direct calls, if
-        one was recorded and calling it directly works (else every call goes through
-        dynamo, which is slower, not different)."""
+    def _find_graph(self, key: tuple, copies, batch) -> None:
+        """Take the graph dynamo ran on ``copies`` and ``batch`` (``_GRAPHS[key]``) for
+        direct calls, if one was recorded and calling it directly works (else every call
+        goes through dynamo, which is slower, not different)."""
         if key not in _GRAPHS:
             return
         self.graph, self.graph_input_positions = _GRAPHS[key]
-        self.layout, self.compiled_state = [_layout(t) for t in inputs], key[2]
+        layouts, _, self.compiled_state = key
+        self.layout = list(layouts)
         try:  # once more on the copies, called as __call__ will call it
             self._call_graph(copies, batch)
         except Exception as exc:  # noqa: BLE001 - a calling convention this torch lacks

@@ -33,6 +33,14 @@ def filled_learner(**overrides) -> Learner:
     return learner
 
 
+def through_bytes(state: dict) -> dict:
+    """``state`` saved and loaded through bytes, as resume.pt is (no tensors shared)."""
+    saved = io.BytesIO()
+    torch.save(state, saved)
+    saved.seek(0)
+    return torch.load(saved, weights_only=True)
+
+
 def parameters(learner) -> list[torch.Tensor]:
     return [p for group in groups(learner).values() for p in group]
 
@@ -161,12 +169,9 @@ def test_a_state_loaded_after_compiling_keeps_the_direct_call():
     compiled = filled_learner(compile_update=True)
     compiled.prepare_update()
     compiled.update(UpdateStats())
-    saved = io.BytesIO()
-    torch.save(compiled.training_state(), saved)
-    saved.seek(0)
     again = filled_learner(compile_update=True)
     again.prepare_update()
-    again.load_training_state(torch.load(saved, weights_only=True))
+    again.load_training_state(through_bytes(compiled.training_state()))
     assert again.compiled.direct
     called = _through_dynamo(again.compiled)
     for learner in (compiled, again):
@@ -211,11 +216,8 @@ def test_the_optimisers_state_is_torchs_so_checkpoints_and_resumes_are_unchanged
     compiled.update(UpdateStats())
     state = compiled.critic_opt.state_dict()["state"]
     assert [float(s["step"]) for s in state.values()] == [1.0] * len(state)
-    saved = io.BytesIO()  # through bytes, as resume.pt is (no tensors shared)
-    torch.save(compiled.training_state(), saved)
-    saved.seek(0)
     again = filled_learner(compile_update=True)
-    again.load_training_state(torch.load(saved, weights_only=True))
+    again.load_training_state(through_bytes(compiled.training_state()))
     again.prepare_update()
     for learner in (compiled, again):
         learner.update(UpdateStats())
