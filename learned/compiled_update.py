@@ -72,11 +72,23 @@ def after_first(params: Params, x: torch.Tensor) -> torch.Tensor:
 def scheduler_logits(params: Params, robots: torch.Tensor, tasks: torch.Tensor,
                      query_units: int) -> torch.Tensor:
     """``AttentionScheduler.logits``: params in its ``parameters()`` order; robots (B, n, 2),
-    tasks (B, M, 3) -> (B, n, M)."""
+    tasks (B, M, 3) -> (B, n, M).
+
+    The layers of 2 and 3 inputs and the n x M scores are multiplies and sums, not matrix
+    products: inductor fuses them into its loops, where oneMKL ran them (and their backward
+    passes) as thousands of tiny products, about 1.3 ms of a 12 ms update on an AVX2 host.
+    The same maths; the sums' order, and so their rounding, is inductor's."""
     rw, rb, tw, tb, qw, qb, kw, kb, w = params
-    q = torch.relu(torch.relu(robots @ rw.T + rb) @ qw.T + qb)
-    k = torch.relu(torch.relu(tasks @ tw.T + tb) @ kw.T + kb)
-    return torch.matmul(q * w[0], k.transpose(1, 2)) / math.sqrt(query_units)
+    q = torch.relu(torch.relu(_narrow_linear(robots, rw, rb)) @ qw.T + qb)
+    k = torch.relu(torch.relu(_narrow_linear(tasks, tw, tb)) @ kw.T + kb)
+    scores = ((q * w[0]).unsqueeze(2) * k.unsqueeze(1)).sum(-1)  # (B, n, M)
+    return scores / math.sqrt(query_units)
+
+
+def _narrow_linear(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor
+                   ) -> torch.Tensor:
+    """``nn.Linear`` of few inputs as a multiply and sum: x (..., k), weight (out, k)."""
+    return (x.unsqueeze(-1) * weight.T).sum(-2) + bias
 
 
 def _per_robot_clip(grads: Params, n: int, max_norm: float) -> Params:

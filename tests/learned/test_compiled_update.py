@@ -181,6 +181,33 @@ def test_a_state_loaded_after_compiling_keeps_the_direct_call():
                                                  strict=True))
 
 
+def test_the_graphs_scheduler_logits_and_their_gradients_are_the_eager_schedulers():
+    """Checked on weights large enough for logits of order 1: at initialisation they are
+    near 0, so a whole update barely sees a scaled or misplaced term in them."""
+    from learned.attsched import AttentionScheduler
+
+    torch.manual_seed(0)
+    scheduler = AttentionScheduler(encoder_units=6, query_units=5)
+    with torch.no_grad():
+        for p in scheduler.parameters():
+            p.mul_(3.0)
+    robots, tasks = torch.randn(7, 3, 2), torch.randn(7, 4, 3)
+    weights = torch.randn(7, 3, 4)  # a loss that weighs each logit differently
+    eager = scheduler.logits(robots, tasks)
+    (eager * weights).sum().backward()
+    params = [p.detach() for p in scheduler.parameters()]
+
+    def weighted(ps):
+        return (compiled_update.scheduler_logits(ps, robots, tasks, 5) * weights).sum()
+
+    grads = torch.func.grad(weighted)(params)
+    logits = compiled_update.scheduler_logits(params, robots, tasks, 5)
+    assert float(eager.abs().mean()) > 0.3
+    torch.testing.assert_close(logits, eager.detach(), rtol=1e-5, atol=1e-6)
+    for g, p in zip(grads, scheduler.parameters(), strict=True):
+        torch.testing.assert_close(g, p.grad, rtol=1e-5, atol=1e-5)
+
+
 def test_the_graphs_adam_and_clip_are_torchs():
     from learned.attsched import _per_robot_clip
 
