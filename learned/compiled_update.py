@@ -76,7 +76,7 @@ def scheduler_logits(params: Params, robots: torch.Tensor, tasks: torch.Tensor,
 
     The layers of 2 and 3 inputs and the n x M scores are multiplies and sums, not matrix
     products: inductor fuses them into its loops, where oneMKL ran them (and their backward
-    passes) as thousands of tiny products, about 1.3 ms of a 12 ms update on an AVX2 host.
+    passes) as thousands of tiny products, about a tenth of an update on an AVX2 host.
     The same maths; the sums' order, and so their rounding, is inductor's."""
     rw, rb, tw, tb, qw, qb, kw, kb, w = params
     q = torch.relu(torch.relu(_narrow_linear(robots, rw, rb)) @ qw.T + qb)
