@@ -21,6 +21,7 @@ measured per-step and per-update times. BenchMARL is optional (``scripts/setup.s
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
@@ -130,6 +131,7 @@ def main(argv: list[str] | None = None) -> None:
     from planopt.errors import InputError
 
     kernels = use_isa_kernels()  # before torch: ours and BenchMARL's run on the same kernels
+    from learned.train import machine  # imports torch
 
     for flag, value in (("--iterations", args.iterations), ("--threads", args.threads)):
         if value < 1:
@@ -153,6 +155,7 @@ def main(argv: list[str] | None = None) -> None:
     print("Table-1 s: the paper's schedule (2.5 M steps, 9,902 updates) projected, compiling"
           " left out")
     print(f"oneMKL kernels: {kernels}")
+    print(f"machine: {machine()}, {os.cpu_count()} CPUs")
     if theirs is None:
         print("BenchMARL is not installed, so it was not measured: scripts/setup.sh --bench")
     else:

@@ -36,11 +36,17 @@ def library_path() -> Path:
 
 def cpu_vendor() -> str:
     """The ``vendor_id`` of /proc/cpuinfo ("AuthenticAMD", "GenuineIntel"), or ""."""
+    return cpuinfo("vendor_id")
+
+
+def cpuinfo(field: str) -> str:
+    """The first CPU's ``field`` in /proc/cpuinfo ("model name", "cpu family"), or ""."""
     try:
         with open("/proc/cpuinfo", encoding="ascii", errors="replace") as info:
             for line in info:
-                if line.startswith("vendor_id"):
-                    return line.split(":", 1)[1].strip()
+                name, _, value = line.partition(":")
+                if name.strip() == field:
+                    return value.strip()
     except OSError:
         pass
     return ""

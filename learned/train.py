@@ -156,7 +156,25 @@ class _Run:
             except (OSError, ValueError):
                 saved = {}
             saved = saved if isinstance(saved, dict) else {}
-        return {"mkl_kernels": self._kernels(saved), "update": self._update_modes(saved, quiet)}
+        return {"mkl_kernels": self._kernels(saved), "machine": self._machines(saved),
+                "update": self._update_modes(saved, quiet)}
+
+    def _machines(self, saved: dict[str, Any] | None) -> list[str]:
+        """config.json's ``machine``: the saved run's (None for a fresh run), and this one if
+        it differs (a resume on another machine also warns)."""
+        now = machine()
+        if saved is None:
+            return [now]
+        machines = saved.get("machine")
+        machines = list(machines) if isinstance(machines, list) and machines else [
+            "unrecorded"]
+        if machines[-1] == now:
+            return machines
+        if machines[-1] != "unrecorded":  # a run saved before it was recorded: unknown
+            print(f"warning: the run in {self.out} was trained on '{machines[-1]}', this"
+                  f" process runs on '{now}'; the continuation will differ from an"
+                  " uninterrupted run in float rounding", file=sys.stderr)
+        return [*machines, now]
 
     def _kernels(self, saved: dict[str, Any] | None) -> list[str]:
         """config.json's ``mkl_kernels``: the saved run's (``saved``: its config.json, None
@@ -512,6 +530,24 @@ def _resume(algorithm: str, args, out: Path):
     if args.seed is not None and args.seed != config.seed:
         raise InputError(f"the run in {out} has seed {config.seed}", field="--seed")
     return config, world, command
+
+
+def machine() -> str:
+    """This machine as config.json's ``machine`` records it, e.g. "AMD EPYC (family 25),
+    AVX2, torch 2.13.0+cpu": the CPU, the instruction set torch's kernels use, and torch.
+    The same seed trains the same run bit for bit only on the same (another CPU's kernels
+    block their sums differently: seed 0 of att-sched ends at -67.38 on family 26 and
+    -69.57 on family 25, the same code)."""
+    import platform
+
+    import torch
+
+    from learned.mkl_kernels import cpuinfo
+
+    cpu = cpuinfo("model name") or platform.processor() or platform.machine() or "unknown CPU"
+    family = cpuinfo("cpu family")
+    cpu = f"{cpu} (family {family})" if family else cpu
+    return f"{cpu}, {torch.backends.cpu.get_cpu_capability()}, torch {torch.__version__}"
 
 
 def kernels_of(meta: dict[str, Any]) -> list[str]:

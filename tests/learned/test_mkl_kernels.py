@@ -126,3 +126,37 @@ def test_a_resumed_run_on_other_kernels_records_both(monkeypatch, tmp_path):
     train(config, world, tmp_path, resume=True, quiet=True)
     meta = json.loads((tmp_path / "config.json").read_text())
     assert meta["mkl_kernels"] == ["isa (as if)", "vendor default (as if)"]
+
+
+def test_config_records_the_machine_and_a_resume_on_another_warns(monkeypatch, tmp_path,
+                                                                   capsys):
+    import json
+
+    torch = pytest.importorskip("torch")
+    from learned import train as training
+    from learned.attsched import Config
+    from planopt.scenario import AssignWorldSpec
+
+    here = training.machine()
+    assert here.endswith(f", {torch.backends.cpu.get_cpu_capability()}, torch"
+                         f" {torch.__version__}")
+    config = Config(episodes=8, n_envs=4, batch_size=16, buffer_size=200, learning_starts=16,
+                    update_every=2, eval_every=4, eval_episodes=2, checkpoint_every=4,
+                    actor_units=(8,), critic_units=(8,), encoder_units=4, query_units=4,
+                    compile_update=False)
+    world = AssignWorldSpec(steps=4)
+    training.train(config, world, tmp_path, quiet=True, stop_after=1)
+    assert json.loads((tmp_path / "config.json").read_text())["machine"] == [here]
+    capsys.readouterr()
+    monkeypatch.setattr(training, "machine", lambda: "another CPU, AVX2, torch 9")
+    training.train(config, world, tmp_path, resume=True, quiet=True)
+    assert "was trained on '" + here + "'" in capsys.readouterr().err
+    assert json.loads((tmp_path / "config.json").read_text())["machine"] == [
+        here, "another CPU, AVX2, torch 9"]
+    meta = json.loads((tmp_path / "config.json").read_text())
+    del meta["machine"]  # a run saved before the machine was recorded: nothing to compare
+    (tmp_path / "config.json").write_text(json.dumps(meta))
+    monkeypatch.setattr(training, "machine", lambda: here)
+    training.train(config, world, tmp_path, resume=True, quiet=True)
+    assert "was trained on" not in capsys.readouterr().err
+    assert json.loads((tmp_path / "config.json").read_text())["machine"] == ["unrecorded", here]
