@@ -131,7 +131,7 @@ def main(argv: list[str] | None = None) -> None:
     from planopt.errors import InputError
 
     kernels = use_isa_kernels()  # before torch: ours and BenchMARL's run on the same kernels
-    from learned.train import machine  # imports torch
+    from learned.train import machine
 
     for flag, value in (("--iterations", args.iterations), ("--threads", args.threads)):
         if value < 1:

@@ -6,9 +6,10 @@ work between the matrix products. Here the whole update (the critic step, the ac
 against the stepped critic, the scheduler step, the gradient clips, Adam and the target
 updates) is one pure function: ``torch.func.grad_and_value`` gives the gradients inside
 it, so ``torch.compile(fullgraph=True)`` sees no ``.backward()`` and no optimiser call and
-makes it one graph whose elementwise work inductor fuses into a few C++ loops. On this
-project's 2-core machine it ran 1.8x (one thread) and 2.1x (two) faster than the eager
-update, alternating in one process on the paper's batch (README: "Training time").
+makes it one graph whose elementwise work inductor fuses into a few C++ loops. On the
+project's 2-core AMD EPYC machine of family 26 (AVX-512) it ran 1.8x (one thread) and
+2.1x (two) faster than the eager update, alternating in one process on the paper's batch
+(README: "Training time").
 
 It is the eager update's maths to float rounding (fused kernels sum in another order):
 the same batch, the same order of steps, torch's Adam formula, the same per-robot clip.

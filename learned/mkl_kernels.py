@@ -1,8 +1,8 @@
 """oneMKL's kernels on AMD CPUs: chosen by instruction set, not by vendor.
 
 torch's CPU build runs its matrix products on oneMKL, which picks a code path only after
-asking whether the CPU is Intel's; on an AMD CPU it runs generic kernels. On this
-project's 2-core AMD EPYC machine (AVX-512) a 1,024 x 1,024 float32 matmul runs at
+asking whether the CPU is Intel's; on an AMD CPU it runs generic kernels. On the
+project's 2-core AMD EPYC machine of family 26 (AVX-512) a 1,024 x 1,024 float32 matmul runs at
 82-92 GFLOP/s, and at 181-195 GFLOP/s with the kernels of its instruction set; a whole
 ``planopt train att-sched --set threads=2`` took 133 s against 174 s (README: "Training
 time"). ``scripts/setup.sh`` compiles the one-function library ``native/mkl_cpu.c`` that

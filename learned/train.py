@@ -8,8 +8,8 @@ One run writes into ``--out DIR``:
 - ``policy.pt``: the small checkpoint a solver loads (``checkpoint:`` option);
 - ``resume.pt``: everything ``--resume`` needs to continue exactly (networks, targets,
   optimisers, replay buffer, random generator, log rows);
-- ``config.json``: the hyperparameters, the world, the command and oneMKL's kernels
-  (``learned.mkl_kernels``).
+- ``config.json``: the hyperparameters, the world, the command, oneMKL's kernels
+  (``learned.mkl_kernels``), the machine (``machine``) and how the updates ran.
 
 All files are written atomically (temporary file + rename), so an interrupted run leaves
 the last complete checkpoint. Training proceeds in iterations of ``n_envs`` parallel
@@ -148,7 +148,8 @@ class _Run:
         self.started, self.cpu_started = time.perf_counter(), time.process_time()
 
     def _part_records(self, resume: bool, quiet: bool) -> dict[str, list[str]]:
-        """config.json's ``mkl_kernels`` and ``update``, from the saved run's (read once)."""
+        """config.json's ``mkl_kernels``, ``machine`` and ``update``, from the saved run's
+        (read once)."""
         saved: dict[str, Any] | None = None
         if resume:
             try:
@@ -166,6 +167,7 @@ class _Run:
         if saved is None:
             return [now]
         machines = saved.get("machine")
+        machines = [machines] if isinstance(machines, str) else machines
         machines = list(machines) if isinstance(machines, list) and machines else [
             "unrecorded"]
         if machines[-1] == now:
@@ -534,7 +536,9 @@ def _resume(algorithm: str, args, out: Path):
 
 def machine() -> str:
     """This machine as config.json's ``machine`` records it, e.g. "AMD EPYC (family 25),
-    AVX2, torch 2.13.0+cpu": the CPU, the instruction set torch's kernels use, and torch.
+    AVX2, torch 2.13.0+cpu": the CPU (from /proc/cpuinfo where it exists, else the
+    platform's processor name or architecture), the instruction set torch's kernels use,
+    and torch.
     The same seed trains the same run bit for bit only on the same (another CPU's kernels
     block their sums differently: seed 0 of att-sched ends at -67.38 on family 26 and
     -69.57 on family 25, the same code)."""

@@ -160,3 +160,38 @@ def test_config_records_the_machine_and_a_resume_on_another_warns(monkeypatch, t
     training.train(config, world, tmp_path, resume=True, quiet=True)
     assert "was trained on" not in capsys.readouterr().err
     assert json.loads((tmp_path / "config.json").read_text())["machine"] == ["unrecorded", here]
+
+
+@pytest.mark.parametrize("info, platform_name, expected", [
+    ({"model name": "AMD EPYC", "cpu family": "25"}, "", "AMD EPYC (family 25)"),
+    ({"model name": "Some CPU"}, "", "Some CPU"),
+    ({}, "arm", "arm"),
+    ({}, "", "unknown CPU")])
+def test_the_machine_names_the_cpu_from_cpuinfo_or_the_platform(monkeypatch, info,
+                                                                platform_name, expected):
+    torch = pytest.importorskip("torch")
+    import platform
+
+    from learned import train as training
+
+    monkeypatch.setattr(mkl_kernels, "cpuinfo", lambda field: info.get(field, ""))
+    monkeypatch.setattr(platform, "processor", lambda: platform_name)
+    monkeypatch.setattr(platform, "machine", lambda: "")
+    assert training.machine() == (f"{expected}, {torch.backends.cpu.get_cpu_capability()},"
+                                  f" torch {torch.__version__}")
+
+
+def test_cpuinfo_reads_the_first_cpus_field(monkeypatch, tmp_path):
+    import builtins
+
+    fake = tmp_path / "cpuinfo"
+    fake.write_text("processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: 25\n"
+                    "model name\t: AMD EPYC\n\nprocessor\t: 1\nmodel name\t: other\n")
+    real_open = builtins.open
+    monkeypatch.setattr(builtins, "open", lambda path, *a, **k: real_open(
+        fake if path == "/proc/cpuinfo" else path, *a, **k))
+    assert (mkl_kernels.cpuinfo("model name"), mkl_kernels.cpuinfo("cpu family"),
+            mkl_kernels.cpu_vendor(), mkl_kernels.cpuinfo("absent")) == (
+        "AMD EPYC", "25", "AuthenticAMD", "")
+    fake.unlink()
+    assert mkl_kernels.cpuinfo("model name") == ""
