@@ -166,10 +166,7 @@ class _Run:
         now = machine()
         if saved is None:
             return [now]
-        machines = saved.get("machine")
-        machines = [machines] if isinstance(machines, str) else machines
-        machines = list(machines) if isinstance(machines, list) and machines else [
-            "unrecorded"]
+        machines = recorded(saved, "machine")
         if machines[-1] == now:
             return machines
         if machines[-1] != "unrecorded":  # a run saved before it was recorded: unknown
@@ -555,13 +552,18 @@ def machine() -> str:
 
 
 def kernels_of(meta: dict[str, Any]) -> list[str]:
-    """The oneMKL kernels of each part of a run (config.json's ``mkl_kernels``: one status
-    per start and resume on other kernels; a run saved before it was recorded: one
-    'unrecorded')."""
-    kernels = meta.get("mkl_kernels")
-    if isinstance(kernels, str):
-        return [kernels]
-    return list(kernels) if isinstance(kernels, list) and kernels else ["unrecorded"]
+    """The oneMKL kernels of each part of a run (config.json's ``mkl_kernels``)."""
+    return recorded(meta, "mkl_kernels")
+
+
+def recorded(meta: dict[str, Any], key: str) -> list[str]:
+    """config.json's per-part record ``key`` (``mkl_kernels``, ``machine``): one entry per
+    start and per resume that differed; a single string as one entry; a run saved before
+    it was recorded: one 'unrecorded'."""
+    entries = meta.get(key)
+    if isinstance(entries, str):
+        return [entries]
+    return list(entries) if isinstance(entries, list) and entries else ["unrecorded"]
 
 
 def _warn_if_other_kernels(saved: list[str], out: Path) -> None:

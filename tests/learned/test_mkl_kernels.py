@@ -111,14 +111,10 @@ def test_a_resumed_run_on_other_kernels_records_both(monkeypatch, tmp_path):
     import json
 
     pytest.importorskip("torch")
-    from learned.attsched import Config
     from learned.train import train
     from planopt.scenario import AssignWorldSpec
 
-    config = Config(episodes=8, n_envs=4, batch_size=16, buffer_size=200, learning_starts=16,
-                    update_every=2, eval_every=4, eval_episodes=2, checkpoint_every=4,
-                    actor_units=(8,), critic_units=(8,), encoder_units=4, query_units=4,
-                    compile_update=False)
+    config = tiny_run_config()
     world = AssignWorldSpec(steps=4)
     monkeypatch.setattr(mkl_kernels, "_status", "isa (as if)")
     train(config, world, tmp_path, quiet=True, stop_after=1)
@@ -134,16 +130,12 @@ def test_config_records_the_machine_and_a_resume_on_another_warns(monkeypatch, t
 
     torch = pytest.importorskip("torch")
     from learned import train as training
-    from learned.attsched import Config
     from planopt.scenario import AssignWorldSpec
 
     here = training.machine()
     assert here.endswith(f", {torch.backends.cpu.get_cpu_capability()}, torch"
                          f" {torch.__version__}")
-    config = Config(episodes=8, n_envs=4, batch_size=16, buffer_size=200, learning_starts=16,
-                    update_every=2, eval_every=4, eval_episodes=2, checkpoint_every=4,
-                    actor_units=(8,), critic_units=(8,), encoder_units=4, query_units=4,
-                    compile_update=False)
+    config = tiny_run_config()
     world = AssignWorldSpec(steps=4)
     training.train(config, world, tmp_path, quiet=True, stop_after=1)
     assert json.loads((tmp_path / "config.json").read_text())["machine"] == [here]
@@ -195,3 +187,13 @@ def test_cpuinfo_reads_the_first_cpus_field(monkeypatch, tmp_path):
         "AMD EPYC", "25", "AuthenticAMD", "")
     fake.unlink()
     assert mkl_kernels.cpuinfo("model name") == ""
+
+
+def tiny_run_config():
+    """A run of 8 episodes that checkpoints after its first iteration (``stop_after=1``)."""
+    from learned.attsched import Config
+
+    return Config(episodes=8, n_envs=4, batch_size=16, buffer_size=200, learning_starts=16,
+                  update_every=2, eval_every=4, eval_episodes=2, checkpoint_every=4,
+                  actor_units=(8,), critic_units=(8,), encoder_units=4, query_units=4,
+                  compile_update=False)
