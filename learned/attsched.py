@@ -121,6 +121,11 @@ class Config:
     part of the cost (``JobShopEnv.robot_rewards``), the weighted distance to the task the
     scheduler gave it plus its own contacts, so that a critic's signal is what its actor
     changes (credit assignment)."""
+    service_bonus: float = 0.0
+    """ours (``actor_reward: task`` only): reward a robot's critic learns for each step the
+    robot touches the needing machine it was sent to (``JobShopEnv.robot_rewards``). The
+    distance alone charges a robot stopping just short of its machine only the little
+    distance left; evaluation returns stay the team reward."""
     eval_every: int = 2_500
     """Training episodes between evaluations (and CSV rows)."""
     eval_episodes: int = 200
@@ -160,6 +165,9 @@ class Config:
         elif self.actor_reward == "task" and self.algorithm != "att-sched":
             problems.append("actor_reward task needs the scheduler's tasks: algorithm"
                             " att-sched")
+        if self.service_bonus and self.actor_reward != "task":
+            problems.append("service_bonus needs actor_reward task (it is a term of each"
+                            " robot's own reward)")
         if self.cost_temperature <= 0:
             problems.append(f"cost_temperature must be > 0, got {self.cost_temperature}")
         if self.decode not in ("argmax", "hungarian"):
@@ -175,7 +183,7 @@ class Config:
         for name in ("lr", "grad_clip"):
             if getattr(self, name) <= 0:
                 problems.append(f"{name} must be > 0, got {getattr(self, name)}")
-        for name in ("action_noise", "actor_reg", "learning_starts"):
+        for name in ("action_noise", "actor_reg", "learning_starts", "service_bonus"):
             if getattr(self, name) < 0:
                 problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
         problems += self._limit_problems()
@@ -889,7 +897,7 @@ def collect_iteration(learner: Learner, env, iteration: int, episodes_done: int,
             transition.update(tasks=split[1], next_tasks=next_split[1])
         if cfg.actor_reward == "task":
             machine = torch.gather(split[2], 1, assigned).numpy()
-            transition["robot_reward"] = _obs(env.robot_rewards(machine))
+            transition["robot_reward"] = _obs(env.robot_rewards(machine, cfg.service_bonus))
         returns += reward
         learner.buffer.add(transition)
         obs, split = next_obs, next_split

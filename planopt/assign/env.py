@@ -351,12 +351,16 @@ class JobShopEnv:
         return reward, {"collisions": collisions, "machine_contacts": machine_contacts,
                         "obstacle_contacts": obstacle_contacts}
 
-    def robot_rewards(self, machine: np.ndarray) -> np.ndarray:
+    def robot_rewards(self, machine: np.ndarray, service_bonus: float = 0.0) -> np.ndarray:
         """(B, n) each robot's share of the current state's cost, with ``machine`` (B, n) the
         machine each robot is sent to: -(1 + kappa p_j) d_ij to its own machine j, minus
         its own contacts (2 per non-needing machine, 2 per obstacle, 1 per other robot
         touching it). A robot's terms of the team reward, credited to the robot (the team
-        reward charges each needing machine's nearest robot and each pair once)."""
+        reward charges each needing machine's nearest robot and each pair once).
+
+        ``service_bonus`` (>= 0, reward units a step) is added for each robot that touches
+        its own machine while that machine needs material (centres closer than
+        ``SERVICE_RADIUS``): a term of no team reward, for training actors to arrive."""
         geo = self._geometry()
         dist = geo["rm_dist"]                                                   # (n, m, B)
         b = np.arange(self.batch)
@@ -368,6 +372,10 @@ class JobShopEnv:
         cost = own + MACHINE_PENALTY * robot_machine + COLLISION_PENALTY * robot_robot
         if self.floor.count:
             cost = cost + OBSTACLE_PENALTY * geo["floor"][2]
+        if service_bonus:
+            arrived = (dist[rows, picked, b[None, :]] < SERVICE_RADIUS) & self._needs[
+                picked, b[None, :]]
+            cost = cost - service_bonus * arrived
         return -cost.T
 
     # ------------------------------------------------------------------ observe

@@ -154,6 +154,25 @@ def test_robot_rewards_by_hand():
     assert got == pytest.approx(expected)
 
 
+def test_the_service_bonus_pays_only_robots_touching_their_own_needing_machine():
+    machines = [MachineSpec(pos=(0.0, 0.0), needs=True, priority=0.5),
+                MachineSpec(pos=(0.8, 0.0), needs=True, priority=0.5),
+                MachineSpec(pos=(-0.8, 0.0), needs=False)]
+    # robot 0 touches machine 0 (0.15 < 0.2 between centres), robot 1 machine 1 (0.19),
+    # robot 2 sits 0.25 from machine 0, not touching
+    robots = [(0.0, 0.15), (0.8, -0.19), (0.0, -0.25)]
+    world = AssignWorldSpec(robots=robots, machines=machines, machines_collide=False)
+    env = JobShopEnv(world)
+    env.reset()
+    env.step(np.zeros((1, 3, 2)))
+    plain = env.robot_rewards(np.array([[0, 1, 0]]))[0]
+    paid = env.robot_rewards(np.array([[0, 1, 0]]), service_bonus=0.7)[0]
+    assert paid - plain == pytest.approx([0.7, 0.7, 0.0])
+    # sent to the other machine, robot 0 touches a needing machine that is not its own
+    swapped = env.robot_rewards(np.array([[1, 0, 0]]), service_bonus=0.7)[0]
+    assert swapped - env.robot_rewards(np.array([[1, 0, 0]]))[0] == pytest.approx([0, 0, 0])
+
+
 def test_robot_rewards_sum_to_the_team_reward_of_one_robot_per_task():
     world = AssignWorldSpec(robots=[(0.3, 0.2), (-0.4, -0.1)], machines_collide=False,
                             machines=[MachineSpec(pos=(0.5, 0.5), needs=True, priority=0.6),

@@ -61,6 +61,26 @@ def test_task_reward_trains_each_critic_on_its_robots_own_reward():
         tiny("maddpg", actor_reward="task")
 
 
+def test_a_service_bonus_is_in_the_robots_own_rewards_and_needs_the_task_reward():
+    rewards = {}
+    for bonus in (0.0, 5.0):
+        config = tiny("att-sched", actor_reward="task", service_bonus=bonus,
+                      learning_starts=10**9)
+        env = JobShopEnv(WORLD, batch=config.n_envs)
+        learner = Learner(config, Dims.of_env(env))
+        collect_iteration(learner, env, 0, 0, UpdateStats())
+        size = learner.buffer.size
+        rewards[bonus] = (learner.buffer.data["robot_reward"][:size],
+                          learner.buffer.data["reward"][:size])
+    # no update ran, so both collected the same episodes: only the robots' rewards differ
+    assert torch.equal(rewards[0.0][1], rewards[5.0][1])
+    extra = rewards[5.0][0] - rewards[0.0][0]
+    assert torch.allclose(extra[extra != 0], torch.tensor(5.0)) and (extra != 0).any()
+    for bad in ({"service_bonus": -1.0, "actor_reward": "task"}, {"service_bonus": 1.0}):
+        with pytest.raises(ValueError, match="service_bonus"):
+            tiny("att-sched", **bad)
+
+
 @pytest.mark.parametrize("algorithm,solver_cls", [("att-sched", AttSchedSolver),
                                                   ("maddpg", MaddpgSolver)])
 def test_save_load_act_gives_the_same_actions(tmp_path, algorithm, solver_cls):
