@@ -27,7 +27,8 @@ from planopt.terminal import ArgumentParser
 VARIANT_LABELS = {"att-sched": "Att-Sched (paper: eq. 8 loss, argmax)",
                   "maddpg": "MADDPG (paper's baseline)",
                   "att-sched-cost4": "Att-Sched, cost-aware loss + Hungarian decoding (ours)",
-                  "att-sched-task": "Att-Sched, cost-aware + Hungarian, task reward (ours)"}
+                  "att-sched-task": "Att-Sched, cost-aware + Hungarian, task reward (ours)",
+                  "att-sched-service": "as task reward, + service bonus 2 a step (ours)"}
 
 
 def run_decode(log: Path) -> str:

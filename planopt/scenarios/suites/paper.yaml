@@ -34,6 +34,8 @@ scenarios:
                options: {checkpoint: att-sched-cost.pt}},
               {name: att-sched, label: "att-sched (cost-aware, task reward, ours)",
                options: {checkpoint: att-sched-task.pt}},
+              {name: att-sched, label: "att-sched (cost-aware, task reward + service bonus, ours)",
+               options: {checkpoint: att-sched-service.pt}},
               maddpg, size-free]
   - scenario: ../jobshop_pillars.yaml
     label: jobshop-pillars
