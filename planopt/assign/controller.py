@@ -11,11 +11,25 @@ from __future__ import annotations
 
 import numpy as np
 
-from planopt.assign.env import DAMPING, DT, MACHINE_RADIUS, MASS, ROBOT_RADIUS, SENSITIVITY
+from planopt.assign.env import (
+    CONTACT_FORCE,
+    DAMPING,
+    DT,
+    MACHINE_RADIUS,
+    MASS,
+    ROBOT_RADIUS,
+    SENSITIVITY,
+    SERVICE_RADIUS,
+    contact_force,
+)
 
 CLOSE_PER_STEP = 0.5   # share of the remaining distance to close each step
 AVOID_MARGIN = 0.12    # start steering this far (arena units) before contact
 AVOID_SPEED = 1.5      # arena units / s at contact; MPE's top speed at full action is 2
+# How far a robot pushing at full action sinks into a machine's contact zone: there the
+# contact force (CONTACT_FORCE per unit of penetration) balances the push (SENSITIVITY).
+PRESS_DEPTH = SENSITIVITY / CONTACT_FORCE
+PRESS_RADIUS = SERVICE_RADIUS - PRESS_DEPTH  # centre distance of a robot pressed on its machine
 
 
 def steer_around(next_pos: np.ndarray, goal_pos: np.ndarray, obstacle_pos: np.ndarray,
@@ -67,6 +81,34 @@ def go_to_goal(robot_pos: np.ndarray, robot_vel: np.ndarray, goal_pos: np.ndarra
         wanted_vel = wanted_vel + steer_around(next_pos, goal_pos, next_pos, 2 * ROBOT_RADIUS,
                                                others)
     action = (wanted_vel - (1.0 - DAMPING) * robot_vel) * MASS / (SENSITIVITY * DT)
+    peak = np.max(np.abs(action), axis=-1, keepdims=True)
+    return action / np.maximum(peak, 1.0)
+
+
+def press_on_goal(robot_pos: np.ndarray, robot_vel: np.ndarray, goal_pos: np.ndarray,
+                  has_machine: np.ndarray) -> np.ndarray:
+    """Actions (B, n, 2) in [-1, 1] driving each robot with a machine (``has_machine``
+    (B, n) bool; ``goal_pos`` (B, n, 2) is that machine's centre) to the point of its
+    approach ``PRESS_RADIUS`` from the centre, and holding it pressed there, the goal
+    machine's contact force counted; robots without one brake where they are.
+
+    For machines that collide: ``go_to_goal`` aims at the centre, so the machine's stiff
+    contact throws its robot back and the robot comes again, resting a median 0.255 from
+    the centre on the paper's shop (touching 40 % of the time, where the reward charges
+    every step's distance); pressed, it rests about 0.15 from it, touching."""
+    next_pos = robot_pos + robot_vel * DT
+    away = next_pos - goal_pos
+    dist = np.sqrt(np.sum(away * away, axis=-1, keepdims=True))
+    approach = goal_pos + PRESS_RADIUS * away / np.maximum(dist, 1e-12)
+    target = np.where(dist > PRESS_RADIUS, approach, next_pos)
+    target = np.where(has_machine[..., None], target, goal_pos)
+    wanted_vel = CLOSE_PER_STEP * (target - next_pos) / DT
+    # the force the env adds this step: the goal machine's contact at the current positions
+    offset = robot_pos - goal_pos
+    push = contact_force(offset, np.sqrt(np.sum(offset * offset, axis=-1)), SERVICE_RADIUS)
+    push = np.where(has_machine[..., None], push, 0.0)
+    action = (wanted_vel - (1.0 - DAMPING) * robot_vel - push * DT / MASS) * MASS / (
+        SENSITIVITY * DT)
     peak = np.max(np.abs(action), axis=-1, keepdims=True)
     return action / np.maximum(peak, 1.0)
 

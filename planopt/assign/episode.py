@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planopt.assign.checks import check_scenario, estimate  # noqa: F401 (the model's entry)
-from planopt.assign.controller import go_to_goal, goals_from_assignment
+from planopt.assign.controller import go_to_goal, goals_from_assignment, press_on_goal
 from planopt.assign.env import JobShopEnv
 from planopt.assign.exact import hungarian_assignment
 from planopt.assign.metrics import AssignmentMetrics
@@ -137,6 +137,8 @@ def _actions(solver: Solver, env: JobShopEnv, obs, goals, assignment, controller
         return acts(obs, assignment)
     if isinstance(controller, PathController):
         return controller.actions(assignment)
+    if controller == "press" and env.machines_collide:
+        return press_on_goal(env.robot_pos, env.robot_vel, goals, assignment >= 0)
     if controller == "avoid":
         return go_to_goal(env.robot_pos, env.robot_vel, goals, env.machine_pos, assignment,
                           avoid_robots=True)

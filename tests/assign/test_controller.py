@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from planopt.assign.controller import go_to_goal, goals_from_assignment
-from planopt.assign.env import JobShopEnv
+from planopt.assign.controller import PRESS_RADIUS, go_to_goal, goals_from_assignment, press_on_goal
+from planopt.assign.env import SERVICE_RADIUS, JobShopEnv
 from planopt.assign.episode import run_scenario
 from planopt.scenario import AssignWorldSpec, MachineSpec, parse_scenario
 
@@ -22,6 +22,52 @@ def test_robots_reach_their_goals_and_hold():
         env.step(actions)
     np.testing.assert_allclose(env.robot_pos, goals, atol=1e-3)
     assert np.all(np.abs(env.robot_vel) < 1e-2)
+
+
+def test_a_pressed_robot_stays_touching_its_machine_where_a_direct_one_bounces_off():
+    machine = (0.5, -0.5)
+    world = AssignWorldSpec(robots=[(-0.9, -0.9), (0.9, 0.9)],
+                            machines=[MachineSpec(pos=machine, needs=True, priority=1)])
+    goals = np.array([[machine, machine]], dtype=float)
+    # robot 1 has no machine: its goal is where it starts, and it holds there
+    goals[0, 1] = (0.9, 0.9)
+    has_machine = np.array([[True, False]])
+    distances = {}
+    for how in ("direct", "press"):
+        env = JobShopEnv(world)
+        env.reset()
+        seen = []
+        for _ in range(50):
+            if how == "press":
+                actions = press_on_goal(env.robot_pos, env.robot_vel, goals, has_machine)
+            else:
+                actions = go_to_goal(env.robot_pos, env.robot_vel, goals)
+            assert np.all(np.abs(actions) <= 1.0 + 1e-12)
+            env.step(actions)
+            seen.append(np.hypot(*(env.robot_pos[0, 0] - machine)))
+        distances[how] = np.array(seen[-20:])
+        np.testing.assert_allclose(env.robot_pos[0, 1], (0.9, 0.9), atol=1e-3)
+    assert np.all(distances["press"] < SERVICE_RADIUS)
+    np.testing.assert_allclose(distances["press"], PRESS_RADIUS, atol=0.01)
+    assert np.any(distances["direct"] >= SERVICE_RADIUS)  # thrown back by the contact
+
+
+def test_the_press_controller_drives_the_paper_shop_closer_than_the_direct_one():
+    returns = {}
+    for how in ("direct", "press"):
+        scenario = parse_scenario({"kind": "robot_assignment", "episodes": 8, "seed": 3,
+                                   "world": {"steps": 30}, "solver": {"controller": how}})
+        metrics = run_scenario(scenario).metrics
+        returns[how] = metrics.episode_return
+        assert metrics.served == 1.0
+    assert returns["press"] > returns["direct"]
+    # where machines do not collide nothing pushes back: press drives as direct does
+    free = {}
+    for how in ("direct", "press"):
+        scenario = parse_scenario({"kind": "robot_assignment", "episodes": 3, "world": {
+            "steps": 20, "machines_collide": False}, "solver": {"controller": how}})
+        free[how] = run_scenario(scenario).metrics.episode_return
+    assert free["press"] == free["direct"]
 
 
 def test_unassigned_robots_hold_position():
