@@ -123,7 +123,8 @@ class Config:
     changes (credit assignment)."""
     service_bonus: float = 0.0
     """ours (``actor_reward: task`` only): reward a robot's critic learns for each step the
-    robot touches the needing machine it was sent to (``JobShopEnv.robot_rewards``). The
+    robot touches the needing machine it was sent to (served in sequence: once, on the
+    step it serves it; ``JobShopEnv.robot_rewards``). The
     distance alone charges a robot stopping just short of its machine only the little
     distance left; evaluation returns stay the team reward."""
     eval_every: int = 2_500

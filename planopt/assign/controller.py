@@ -90,7 +90,8 @@ def press_on_goal(robot_pos: np.ndarray, robot_vel: np.ndarray, goal_pos: np.nda
     """Actions (B, n, 2) in [-1, 1] driving each robot with a machine (``has_machine``
     (B, n) bool; ``goal_pos`` (B, n, 2) is that machine's centre) to the point of its
     approach ``PRESS_RADIUS`` from the centre, and holding it pressed there, the goal
-    machine's contact force counted; robots without one brake where they are.
+    machine's contact force counted; robots without one drive to and hold their goal as
+    ``go_to_goal`` does.
 
     For machines that collide: ``go_to_goal`` aims at the centre, so the machine's stiff
     contact throws its robot back and the robot comes again, resting a median 0.255 from

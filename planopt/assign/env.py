@@ -133,6 +133,7 @@ class JobShopEnv:
         self._needs = np.zeros((m, batch), dtype=bool)
         self._priority = np.zeros((m, batch))
         self._served = np.zeros((m, batch), dtype=bool)
+        self._just_served = np.zeros((m, batch), dtype=bool)
         self._geo: dict[str, np.ndarray] | None = None
         # +inf on the diagonal keeps a robot from pushing or touching itself.
         self._self_inf = np.where(np.eye(n, dtype=bool), np.inf, 0.0)[:, :, None]
@@ -232,6 +233,7 @@ class JobShopEnv:
         self._needs = np.ascontiguousarray(needs.T)
         self._priority = np.ascontiguousarray(priority.T)
         self._served = np.zeros_like(self._needs)
+        self._just_served = np.zeros_like(self._needs)
         self.t = 0
         self._geo = None
         self._started = True
@@ -280,7 +282,10 @@ class JobShopEnv:
         self._geo = None
         self._vel = step_vel * (1.0 - DAMPING) + force * (DT / MASS)
         self.t += 1
-        self._served |= self._needs & (self._geometry()["rm_dist"].min(axis=0) < SERVICE_RADIUS)
+        before = self._served
+        self._served = before | (
+            self._needs & (self._geometry()["rm_dist"].min(axis=0) < SERVICE_RADIUS))
+        self._just_served = self._served & ~before  # (m, B): served by this step
         reward, info = self._reward()
         info["distance"] = np.hypot(step_vel[0], step_vel[1]).sum(axis=0) * DT
         done = np.full(self.batch, self.t >= self.steps)
@@ -358,9 +363,11 @@ class JobShopEnv:
         touching it). A robot's terms of the team reward, credited to the robot (the team
         reward charges each needing machine's nearest robot and each pair once).
 
-        ``service_bonus`` (>= 0, reward units a step) is added for each robot that touches
-        its own machine while that machine needs material (centres closer than
-        ``SERVICE_RADIUS``): a term of no team reward, for training actors to arrive."""
+        ``service_bonus`` (>= 0, reward units) is added for each robot that touches its own
+        machine (centres closer than ``SERVICE_RADIUS``) while that machine needs material:
+        every such step, or, served in sequence, once, on the step that serves it (after
+        that the machine needs nothing more). A term of no team reward, for training
+        actors to arrive."""
         geo = self._geometry()
         dist = geo["rm_dist"]                                                   # (n, m, B)
         b = np.arange(self.batch)
@@ -373,7 +380,8 @@ class JobShopEnv:
         if self.floor.count:
             cost = cost + OBSTACLE_PENALTY * geo["floor"][2]
         if service_bonus:
-            arrived = (dist[rows, picked, b[None, :]] < SERVICE_RADIUS) & self._needs[
+            needing = self._just_served if self.sequence else self._needs
+            arrived = (dist[rows, picked, b[None, :]] < SERVICE_RADIUS) & needing[
                 picked, b[None, :]]
             cost = cost - service_bonus * arrived
         return -cost.T

@@ -35,7 +35,8 @@ def test_a_pressed_robot_stays_touching_its_machine_where_a_direct_one_bounces_o
     distances = {}
     for how in ("direct", "press"):
         env = JobShopEnv(world)
-        env.reset()
+        # robot 1 starts moving, so it must come back to its goal against its drift
+        env.reset(options={"robot_vel": np.array([[[0.0, 0.0], [0.3, -0.2]]])})
         seen = []
         for _ in range(50):
             if how == "press":
@@ -68,6 +69,22 @@ def test_the_press_controller_drives_the_paper_shop_closer_than_the_direct_one()
             "steps": 20, "machines_collide": False}, "solver": {"controller": how}})
         free[how] = run_scenario(scenario).metrics.episode_return
     assert free["press"] == free["direct"]
+
+
+def test_press_drives_a_learned_assignment_and_routes_served_in_sequence():
+    for solver, world in (({"name": "att-sched", "options": {"checkpoint": "att-sched-service.pt",
+                                                             "actor": "controller"}},
+                           {"steps": 30}),
+                          ({"name": "hungarian"}, {"steps": 40, "serve": "sequence"})):
+        returns = {}
+        for how in ("direct", "press"):
+            scenario = parse_scenario({"kind": "robot_assignment", "episodes": 4, "seed": 5,
+                                       "world": world, "solver": {**solver, "controller": how}})
+            metrics = run_scenario(scenario).metrics
+            assert metrics.served == 1.0
+            returns[how] = metrics.episode_return
+        if world.get("serve") != "sequence":  # there a served machine leaves the reward
+            assert returns["press"] > returns["direct"]
 
 
 def test_unassigned_robots_hold_position():

@@ -168,9 +168,29 @@ def test_the_service_bonus_pays_only_robots_touching_their_own_needing_machine()
     plain = env.robot_rewards(np.array([[0, 1, 0]]))[0]
     paid = env.robot_rewards(np.array([[0, 1, 0]]), service_bonus=0.7)[0]
     assert paid - plain == pytest.approx([0.7, 0.7, 0.0])
-    # sent to the other machine, robot 0 touches a needing machine that is not its own
+    # sent to the other machine, robot 0 touches a needing machine that is not its own;
+    # robot 2, moved onto the machine that needs nothing and sent to it, is not paid either
     swapped = env.robot_rewards(np.array([[1, 0, 0]]), service_bonus=0.7)[0]
     assert swapped - env.robot_rewards(np.array([[1, 0, 0]]))[0] == pytest.approx([0, 0, 0])
+    env.reset(options={"robot_pos": np.array([[[0.0, 0.15], [0.8, -0.19], [-0.8, 0.1]]])})
+    env.step(np.zeros((1, 3, 2)))
+    plain = env.robot_rewards(np.array([[0, 1, 2]]))[0]
+    paid = env.robot_rewards(np.array([[0, 1, 2]]), service_bonus=0.7)[0]
+    assert paid - plain == pytest.approx([0.7, 0.7, 0.0])
+
+
+def test_served_in_sequence_the_service_bonus_pays_once_per_machine():
+    machines = [MachineSpec(pos=(0.0, 0.0), needs=True, priority=1.0)]
+    world = AssignWorldSpec(robots=[(0.0, 0.15)], machines=machines, machines_collide=False,
+                            serve="sequence")
+    env = JobShopEnv(world)
+    env.reset()
+    extra = []
+    for _ in range(3):  # the robot stays on the machine, served at the first step
+        env.step(np.zeros((1, 1, 2)))
+        extra.append(env.robot_rewards(np.array([[0]]), service_bonus=0.7)[0, 0]
+                     - env.robot_rewards(np.array([[0]]))[0, 0])
+    assert extra == pytest.approx([0.7, 0.0, 0.0])
 
 
 def test_robot_rewards_sum_to_the_team_reward_of_one_robot_per_task():
