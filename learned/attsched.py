@@ -124,9 +124,9 @@ class Config:
     service_bonus: float = 0.0
     """ours (``actor_reward: task`` only): reward a robot's critic learns for each step the
     robot touches the needing machine it was sent to (served in sequence: once, on the
-    step it serves it; ``JobShopEnv.robot_rewards``). The
-    distance alone charges a robot stopping just short of its machine only the little
-    distance left; evaluation returns stay the team reward."""
+    step it serves it; ``JobShopEnv.robot_rewards``). The distance alone charges a robot
+    stopping just short of its machine only the little distance left; evaluation returns
+    stay the team reward."""
     eval_every: int = 2_500
     """Training episodes between evaluations (and CSV rows)."""
     eval_episodes: int = 200

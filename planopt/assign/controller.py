@@ -4,7 +4,8 @@ Under MPE physics a robot's next position is p + v dt whatever it does now, and 
 a sets the velocity after that: v' = (1 - damping) v + 5 a dt. The controller picks the v'
 that closes half the remaining gap per step (no overshoot while unsaturated), optionally
 adds a velocity that steers around obstacles (machines that are not the goal, other
-robots), and scales the action back into [-1, 1]^2 without turning it.
+robots), and scales the action back into [-1, 1]^2 without turning it. ``press_on_goal``
+instead stops where a full push balances the goal machine's contact, and holds there.
 """
 
 from __future__ import annotations
