@@ -37,6 +37,16 @@ scenarios:
               {name: att-sched, label: "att-sched (cost-aware, task reward + service bonus, ours)",
                options: {checkpoint: att-sched-service.pt}},
               maddpg, size-free]
+  - scenario: ../jobshop.yaml
+    label: jobshop-press
+    # the same shop and episodes with controller: press, which holds each robot pressed on
+    # its machine (direct aims at the centre and is thrown back by the contact)
+    overrides: {solver.controller: press}
+    solvers: [hungarian, nearest, priority, size-free,
+              {name: att-sched, label: "att-sched (service bonus), controller (ours)",
+               options: {checkpoint: att-sched-service.pt, actor: controller}},
+              {name: att-sched, label: "att-sched (cost-aware, task reward + service bonus, ours)",
+               options: {checkpoint: att-sched-service.pt}}]
   - scenario: ../jobshop_pillars.yaml
     label: jobshop-pillars
     # the paper's shop with a wall and two pillars; the learned actors trained on this floor
