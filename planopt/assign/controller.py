@@ -81,7 +81,18 @@ def go_to_goal(robot_pos: np.ndarray, robot_vel: np.ndarray, goal_pos: np.ndarra
         others = np.broadcast_to(~np.eye(n, dtype=bool), (robot_pos.shape[0], n, n))
         wanted_vel = wanted_vel + steer_around(next_pos, goal_pos, next_pos, 2 * ROBOT_RADIUS,
                                                others)
-    action = (wanted_vel - (1.0 - DAMPING) * robot_vel) * MASS / (SENSITIVITY * DT)
+    return _action_for(wanted_vel, robot_vel)
+
+
+def _action_for(wanted_vel: np.ndarray, robot_vel: np.ndarray,
+                force: np.ndarray | None = None) -> np.ndarray:
+    """The action (B, n, 2) giving velocity ``wanted_vel`` after this step from
+    ``robot_vel``, with the env's ``force`` (B, n, 2) of this step counted, scaled into
+    [-1, 1]^2 without turning it."""
+    change = wanted_vel - (1.0 - DAMPING) * robot_vel
+    if force is not None:
+        change = change - force * DT / MASS
+    action = change * MASS / (SENSITIVITY * DT)
     peak = np.max(np.abs(action), axis=-1, keepdims=True)
     return action / np.maximum(peak, 1.0)
 
@@ -108,11 +119,7 @@ def press_on_goal(robot_pos: np.ndarray, robot_vel: np.ndarray, goal_pos: np.nda
     # the force the env adds this step: the goal machine's contact at the current positions
     offset = robot_pos - goal_pos
     push = contact_force(offset, np.sqrt(np.sum(offset * offset, axis=-1)), SERVICE_RADIUS)
-    push = np.where(has_machine[..., None], push, 0.0)
-    action = (wanted_vel - (1.0 - DAMPING) * robot_vel - push * DT / MASS) * MASS / (
-        SENSITIVITY * DT)
-    peak = np.max(np.abs(action), axis=-1, keepdims=True)
-    return action / np.maximum(peak, 1.0)
+    return _action_for(wanted_vel, robot_vel, np.where(has_machine[..., None], push, 0.0))
 
 
 def goals_from_assignment(robot_pos: np.ndarray, machine_pos: np.ndarray,

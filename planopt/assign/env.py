@@ -374,15 +374,15 @@ class JobShopEnv:
         rows = np.arange(self.n_robots)[:, None]
         picked = machine.T                                                      # (n, B)
         weight = 1.0 + self.priority_weight * self._priority[picked, b[None, :]]
-        own = weight * dist[rows, picked, b[None, :]]
+        own_dist = dist[rows, picked, b[None, :]]                               # (n, B)
+        own = weight * own_dist
         robot_machine, robot_robot = self._contacts()
         cost = own + MACHINE_PENALTY * robot_machine + COLLISION_PENALTY * robot_robot
         if self.floor.count:
             cost = cost + OBSTACLE_PENALTY * geo["floor"][2]
         if service_bonus:
             needing = self._just_served if self.sequence else self._needs
-            arrived = (dist[rows, picked, b[None, :]] < SERVICE_RADIUS) & needing[
-                picked, b[None, :]]
+            arrived = (own_dist < SERVICE_RADIUS) & needing[picked, b[None, :]]
             cost = cost - service_bonus * arrived
         return -cost.T
 
