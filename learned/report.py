@@ -8,8 +8,9 @@ throughput, time to convergence, and assignment quality against the exact optimu
 ``curves`` reads DIR/<variant>-seed<k>/log.csv (run folders of ``planopt train``) or
 DIR/<variant>-seed<k>.csv (copies, as committed in reports/training/logs);
 ``quality`` runs each checkpoint through planopt's own episode runner on the packaged
-``jobshop`` scenario, next to ``hungarian`` with the go-to-goal controller on the same
-episodes (same scenario seed, so the same states).
+``jobshop`` scenario, next to ``hungarian`` with the default controller (``press``) on the
+same episodes (same scenario seed, so the same states). Training curves draw hungarian's
+return with both the ``press`` and the ``direct`` controller.
 """
 
 from __future__ import annotations
@@ -154,14 +155,18 @@ def curves(runs: Path, out: Path) -> dict:
         summary[variant] = _variant_summary(sorted(by_seed), rows, episodes, mean, half)
     summary["versus_maddpg"] = versus(data, "maddpg")
     reference = hungarian_reference()
+    direct = hungarian_reference(controller="direct")
     ax.axhline(reference, color="k", ls="--", lw=1,
-               label=f"hungarian + go-to-goal controller, same episodes ({reference:.1f})")
-    lowest = min(float(np.min(line.get_ydata())) for line in ax.get_lines()[:-1])
+               label=f"hungarian + press controller, same episodes ({reference:.1f})")
+    ax.axhline(direct, color="0.45", ls=":", lw=1,
+               label=f"hungarian + direct controller, same episodes ({direct:.1f})")
+    lowest = min(float(np.min(line.get_ydata())) for line in ax.get_lines()[:-2])
     if lowest < -300:  # the early exploration dip would flatten everything else
         ax.set_ylim(-300, 0)
         ax.text(0.01, 0.02, f"y clipped at -300 (early dip to {lowest:.0f})",
                 transform=ax.transAxes, fontsize=7)
     summary["hungarian_reference_return"] = reference
+    summary["hungarian_reference_return_direct"] = direct
     ax.set_xlabel("training episodes")
     ax.set_ylabel("evaluation return (200 fixed episodes)")
     ax.set_title("Training curves, mean and 95% band over seeds (cf. paper Fig. 5)")
@@ -187,7 +192,7 @@ def full_schedule(log: Path, out: Path, reference: float | None = None) -> dict:
             label="Att-Sched (paper), 1 seed")
     reference = hungarian_reference() if reference is None else reference
     ax.axhline(reference, color="k", ls="--", lw=1,
-               label=f"hungarian + controller ({reference:.1f})")
+               label=f"hungarian + press controller ({reference:.1f})")
     ax.set_ylim(max(-300, ax.get_ylim()[0]), 0)
     ax.set_xlabel("training episodes")
     ax.set_ylabel("evaluation return")
@@ -206,15 +211,17 @@ def full_schedule(log: Path, out: Path, reference: float | None = None) -> dict:
             "best_eval_return": max(r["eval_return"] for r in rows)}
 
 
-def hungarian_reference(episodes: int = 200, seed: int = 1_000_003) -> float:
-    """Mean return of hungarian + controller on the training runs' evaluation episodes
-    (the runner seeds its env with the scenario seed, as ``evaluate`` does with
+def hungarian_reference(episodes: int = 200, seed: int = 1_000_003,
+                        controller: str = "press") -> float:
+    """Mean return of hungarian driven by ``controller`` on the training runs' evaluation
+    episodes (the runner seeds its env with the scenario seed, as ``evaluate`` does with
     ``Config.eval_seed``, so the states are the same)."""
     import planopt
 
     base = Path(__file__).resolve().parent.parent / "planopt" / "scenarios" / "jobshop.yaml"
     return float(planopt.solve(planopt.load(base, overrides={
-        "solver.name": "hungarian", "episodes": episodes, "seed": seed})).metrics.episode_return)
+        "solver.name": "hungarian", "episodes": episodes, "seed": seed,
+        "solver.controller": controller})).metrics.episode_return)
 
 
 def quality(checkpoints: list[str], out: Path, episodes: int, seed: int,
@@ -237,7 +244,7 @@ def quality(checkpoints: list[str], out: Path, episodes: int, seed: int,
                                            "assignment_gap", "assignment_cost", "collisions",
                                            "penalties")}
 
-    rows = [{"solver": "hungarian + controller", **run("hungarian", {})}]
+    rows = [{"solver": "hungarian + press controller", **run("hungarian", {})}]
     for path in checkpoints:
         data = torch.load(path, weights_only=True)
         algorithm = data["algorithm"]

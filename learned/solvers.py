@@ -7,7 +7,7 @@ Each solver loads a checkpoint (option ``checkpoint:``, default the committed on
 ``learned/checkpoints/``) written by ``planopt train``. ``plan(problem)`` returns the
 scheduler's assignment (att-sched; plain MADDPG assigns nothing, every robot -1) as a
 Decision costed by planopt's evaluator; ``act(obs, assignment)`` gives the actors'
-actions, which the episode runner uses instead of its go-to-goal controller.
+actions, which the episode runner uses instead of its controller.
 """
 
 from __future__ import annotations
@@ -81,7 +81,7 @@ class _LearnedSolver:
         committed ``NAME.pt``); ``decode``: argmax
         (paper) or hungarian (conflict-free), default the one it was trained with;
         ``actor``: ``policy`` (the trained actors drive) or ``controller`` (ours: only the
-        learned assignment is used, planopt's go-to-goal controller drives)."""
+        learned assignment is used, the scenario's ``solver.controller`` drives)."""
         self.checkpoint = resolve_checkpoint(checkpoint, f"{self.name}.pt")
         data = load_checkpoint(self.checkpoint, self.name)
         import torch

@@ -502,11 +502,11 @@ class AssignWorldSpec(_Spec):
 class AssignSolverSpec(_Spec):
     name: str = "hungarian"
     reassign_every: Int = Field(0, ge=0, description="steps between assignments; 0 = once at t=0")
-    controller: Literal["direct", "press", "avoid", "path"] = Field(
-        "direct", description="how non-learned assigners drive robots: straight to the goal;"
-                              " straight, then pressed against the goal machine (its contact"
-                              " counted); steering around other machines and robots; or along"
-                              " the shortest path with reciprocal velocity obstacles")
+    controller: Literal["press", "direct", "avoid", "path"] = Field(
+        "press", description="how non-learned assigners drive robots: straight, then pressed"
+                             " against the goal machine (its contact counted); straight at the"
+                             " goal's centre; steering around other machines and robots; or"
+                             " along the shortest path with reciprocal velocity obstacles")
     time_limit: Real = Field(10.0, gt=0.0, le=1e6, description="seconds per decision")
     options: dict[str, Any] = Field(default_factory=dict)
 

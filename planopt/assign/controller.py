@@ -31,6 +31,12 @@ AVOID_SPEED = 1.5      # arena units / s at contact; MPE's top speed at full act
 # contact force (CONTACT_FORCE per unit of penetration) balances the push (SENSITIVITY).
 PRESS_DEPTH = SENSITIVITY / CONTACT_FORCE
 PRESS_RADIUS = SERVICE_RADIUS - PRESS_DEPTH  # centre distance of a robot pressed on its machine
+# Pressing closes its gap faster than go_to_goal: the contact zone starts 0.05 before its
+# stop, so it touches (and serves) sooner. Tuned on scenario seeds 10-12: on the paper's shop
+# 0.5, 0.6, 0.7, 0.8 gave service times of 6.6, 6.2, 6.0, 5.9 steps (seeds 11 and 12) and
+# returns within 1 % (0.7 and 0.8 best); on the large shop the return moved either way by up
+# to 7 % (50 episodes). 0.7 is the middle of what helped.
+PRESS_CLOSE_PER_STEP = 0.7
 
 
 def steer_around(next_pos: np.ndarray, goal_pos: np.ndarray, obstacle_pos: np.ndarray,
@@ -115,7 +121,7 @@ def press_on_goal(robot_pos: np.ndarray, robot_vel: np.ndarray, goal_pos: np.nda
     approach = goal_pos + PRESS_RADIUS * away / np.maximum(dist, 1e-12)
     target = np.where(dist > PRESS_RADIUS, approach, next_pos)
     target = np.where(has_machine[..., None], target, goal_pos)
-    wanted_vel = CLOSE_PER_STEP * (target - next_pos) / DT
+    wanted_vel = PRESS_CLOSE_PER_STEP * (target - next_pos) / DT
     # the force the env adds this step: the goal machine's contact at the current positions
     offset = robot_pos - goal_pos
     push = contact_force(offset, np.sqrt(np.sum(offset * offset, axis=-1)), SERVICE_RADIUS)

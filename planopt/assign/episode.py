@@ -2,9 +2,10 @@
 
 All episodes of a scenario run as one batch of the env. At t = 0 (and every
 ``reassign_every`` steps, if > 0) the solver assigns each episode's robots to tasks; the
-go-to-goal controller then drives each robot to its machine (an unassigned robot holds
-where it was). A solver with an ``act(obs, assignment) -> actions (B, n, 2)`` method (a
-learned policy) drives the robots itself instead.
+scenario's controller (``solver.controller``, default ``press``) then drives each robot to
+its machine (an unassigned robot holds where it was). A solver with an
+``act(obs, assignment) -> actions (B, n, 2)`` method (a learned policy) drives the robots
+itself instead.
 """
 
 from __future__ import annotations

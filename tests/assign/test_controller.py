@@ -55,13 +55,15 @@ def test_a_pressed_robot_stays_touching_its_machine_where_a_direct_one_bounces_o
 
 def test_the_press_controller_drives_the_paper_shop_closer_than_the_direct_one():
     returns = {}
-    for how in ("direct", "press"):
+    for how in ("direct", "press", None):
+        solver = {} if how is None else {"controller": how}
         scenario = parse_scenario({"kind": "robot_assignment", "episodes": 8, "seed": 3,
-                                   "world": {"steps": 30}, "solver": {"controller": how}})
+                                   "world": {"steps": 30}, "solver": solver})
         metrics = run_scenario(scenario).metrics
         returns[how] = metrics.episode_return
         assert metrics.served == 1.0
     assert returns["press"] > returns["direct"]
+    assert returns[None] == returns["press"]  # press is the default
     # where machines do not collide nothing pushes back: press drives as direct does
     free = {}
     for how in ("direct", "press"):

@@ -36,17 +36,18 @@ scenarios:
                options: {checkpoint: att-sched-task.pt}},
               {name: att-sched, label: "att-sched (cost-aware, task reward + service bonus, ours)",
                options: {checkpoint: att-sched-service.pt}},
-              maddpg, size-free]
-  - scenario: ../jobshop.yaml
-    label: jobshop-press
-    # the same shop and episodes with controller: press, which holds each robot pressed on
-    # its machine (direct aims at the centre and is thrown back by the contact)
-    overrides: {solver.controller: press}
-    solvers: [hungarian, nearest, priority, size-free,
               {name: att-sched, label: "att-sched (service bonus), controller (ours)",
                options: {checkpoint: att-sched-service.pt, actor: controller}},
-              {name: att-sched, label: "att-sched (cost-aware, task reward + service bonus, ours)",
-               options: {checkpoint: att-sched-service.pt}}]
+              maddpg, size-free]
+  - scenario: ../jobshop.yaml
+    label: jobshop-direct
+    # the same shop and episodes with controller: direct (the default before 2026-12-25),
+    # which aims at the machine's centre and is thrown back by its contact, where the
+    # default, press, holds each robot pressed on its machine
+    overrides: {solver.controller: direct}
+    solvers: [hungarian, nearest, priority, size-free,
+              {name: att-sched, label: "att-sched (service bonus), controller (ours)",
+               options: {checkpoint: att-sched-service.pt, actor: controller}}]
   - scenario: ../jobshop_pillars.yaml
     label: jobshop-pillars
     # the paper's shop with a wall and two pillars; the learned actors trained on this floor
