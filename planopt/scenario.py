@@ -505,7 +505,8 @@ class AssignSolverSpec(_Spec):
     controller: Literal["press", "direct", "avoid", "path"] = Field(
         "press", description="how non-learned assigners drive robots: straight, then pressed"
                              " against the goal machine (its contact counted); straight at the"
-                             " goal's centre; steering around other machines and robots; or"
+                             " goal's centre; steering around other machines and robots, then"
+                             " pressed as press is; or"
                              " along the shortest path with reciprocal velocity obstacles")
     time_limit: Real = Field(10.0, gt=0.0, le=1e6, description="seconds per decision")
     options: dict[str, Any] = Field(default_factory=dict)

@@ -5,7 +5,8 @@ a sets the velocity after that: v' = (1 - damping) v + 5 a dt. The controller pi
 that closes half the remaining gap per step (no overshoot while unsaturated), optionally
 adds a velocity that steers around obstacles (machines that are not the goal, other
 robots), and scales the action back into [-1, 1]^2 without turning it. ``press_on_goal``
-instead stops where a full push balances the goal machine's contact, and holds there.
+instead stops where a full push balances the goal machine's contact, and holds there
+(``controller: press``; with the same steering, ``controller: avoid``).
 """
 
 from __future__ import annotations
@@ -75,6 +76,17 @@ def go_to_goal(robot_pos: np.ndarray, robot_vel: np.ndarray, goal_pos: np.ndarra
     """
     next_pos = robot_pos + robot_vel * DT
     wanted_vel = close_per_step * (goal_pos - next_pos) / DT
+    wanted_vel = _steered(wanted_vel, next_pos, goal_pos, machine_pos, goal_machine,
+                          avoid_robots)
+    return _action_for(wanted_vel, robot_vel)
+
+
+def _steered(wanted_vel: np.ndarray, next_pos: np.ndarray, goal_pos: np.ndarray,
+             machine_pos: np.ndarray | None, goal_machine: np.ndarray | None,
+             avoid_robots: bool) -> np.ndarray:
+    """``wanted_vel`` (B, n, 2) plus the velocity steering round machines other than each
+    robot's goal machine (with ``machine_pos``) and round the other robots
+    (``avoid_robots``)."""
     if machine_pos is not None:
         m = machine_pos.shape[1]
         active = None
@@ -83,11 +95,11 @@ def go_to_goal(robot_pos: np.ndarray, robot_vel: np.ndarray, goal_pos: np.ndarra
         wanted_vel = wanted_vel + steer_around(next_pos, goal_pos, machine_pos,
                                                ROBOT_RADIUS + MACHINE_RADIUS, active)
     if avoid_robots:
-        n = robot_pos.shape[1]
-        others = np.broadcast_to(~np.eye(n, dtype=bool), (robot_pos.shape[0], n, n))
+        n = next_pos.shape[1]
+        others = np.broadcast_to(~np.eye(n, dtype=bool), (next_pos.shape[0], n, n))
         wanted_vel = wanted_vel + steer_around(next_pos, goal_pos, next_pos, 2 * ROBOT_RADIUS,
                                                others)
-    return _action_for(wanted_vel, robot_vel)
+    return wanted_vel
 
 
 def _action_for(wanted_vel: np.ndarray, robot_vel: np.ndarray,
@@ -104,12 +116,14 @@ def _action_for(wanted_vel: np.ndarray, robot_vel: np.ndarray,
 
 
 def press_on_goal(robot_pos: np.ndarray, robot_vel: np.ndarray, goal_pos: np.ndarray,
-                  has_machine: np.ndarray) -> np.ndarray:
+                  has_machine: np.ndarray, machine_pos: np.ndarray | None = None,
+                  goal_machine: np.ndarray | None = None,
+                  avoid_robots: bool = False) -> np.ndarray:
     """Actions (B, n, 2) in [-1, 1] driving each robot with a machine (``has_machine``
     (B, n) bool; ``goal_pos`` (B, n, 2) is that machine's centre) to the point of its
     approach ``PRESS_RADIUS`` from the centre, and holding it pressed there, the goal
-    machine's contact force counted; robots without one drive to and hold their goal as
-    ``go_to_goal`` does.
+    machine's contact force counted; robots without one drive to and hold their goal.
+    ``machine_pos``, ``goal_machine`` and ``avoid_robots`` steer as in ``go_to_goal``.
 
     For machines that collide: ``go_to_goal`` aims at the centre, so the machine's stiff
     contact throws its robot back and the robot comes again, resting a median 0.255 from
@@ -121,7 +135,8 @@ def press_on_goal(robot_pos: np.ndarray, robot_vel: np.ndarray, goal_pos: np.nda
     approach = goal_pos + PRESS_RADIUS * away / np.maximum(dist, 1e-12)
     target = np.where(dist > PRESS_RADIUS, approach, next_pos)
     target = np.where(has_machine[..., None], target, goal_pos)
-    wanted_vel = PRESS_CLOSE_PER_STEP * (target - next_pos) / DT
+    wanted_vel = _steered(PRESS_CLOSE_PER_STEP * (target - next_pos) / DT, next_pos,
+                          goal_pos, machine_pos, goal_machine, avoid_robots)
     # the force the env adds this step: the goal machine's contact at the current positions
     offset = robot_pos - goal_pos
     push = contact_force(offset, np.sqrt(np.sum(offset * offset, axis=-1)), SERVICE_RADIUS)

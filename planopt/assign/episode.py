@@ -138,12 +138,12 @@ def _actions(solver: Solver, env: JobShopEnv, obs, goals, assignment, controller
         return acts(obs, assignment)
     if isinstance(controller, PathController):
         return controller.actions(assignment)
-    if controller == "press" and env.machines_collide:
-        return press_on_goal(env.robot_pos, env.robot_vel, goals, assignment >= 0)
-    if controller == "avoid":
-        return go_to_goal(env.robot_pos, env.robot_vel, goals, env.machine_pos, assignment,
-                          avoid_robots=True)
-    return go_to_goal(env.robot_pos, env.robot_vel, goals)
+    steer = {"machine_pos": env.machine_pos, "goal_machine": assignment,
+             "avoid_robots": True} if controller == "avoid" else {}
+    # Where machines collide, press and avoid hold each robot pressed on its machine.
+    if controller in ("press", "avoid") and env.machines_collide:
+        return press_on_goal(env.robot_pos, env.robot_vel, goals, assignment >= 0, **steer)
+    return go_to_goal(env.robot_pos, env.robot_vel, goals, **steer)
 
 
 def run_scenario(scenario: RobotAssignmentScenario, solver: Solver | None = None,

@@ -73,6 +73,36 @@ def test_the_press_controller_drives_the_paper_shop_closer_than_the_direct_one()
     assert free["press"] == free["direct"]
 
 
+def test_avoid_steers_round_machines_in_the_way_and_presses_on_its_own():
+    # robots below a row of machines, the needing ones partly behind non-needing ones
+    world = {"steps": 50, "robots": [[-0.9, -0.9], [0.0, -0.9], [0.9, -0.9]], "machines": [
+        {"pos": [-0.6, 0.2], "needs": True, "priority": 3}, {"pos": [0.0, 0.2]},
+        {"pos": [0.6, 0.2], "needs": True, "priority": 1}, {"pos": [-0.6, 0.7]},
+        {"pos": [0.0, 0.7], "needs": True, "priority": 2}, {"pos": [0.6, 0.7]}]}
+    centres = np.array([m["pos"] for m in world["machines"] if m.get("needs")])
+    metrics = {}
+    for how in ("direct", "press", "avoid"):
+        scenario = parse_scenario({"kind": "robot_assignment", "episodes": 1, "world": world,
+                                   "solver": {"controller": how}})
+        run = run_scenario(scenario)
+        metrics[how] = run.metrics
+        assert run.metrics.served == 1.0
+    # over the last 20 steps each robot stays pressed on its needing machine
+    last = run.trace["trajectory"][-20:, 0]                               # (20, n, 2)
+    resting = np.linalg.norm(last[:, :, None] - centres[None, None], axis=-1).min(axis=2)
+    np.testing.assert_allclose(resting, PRESS_RADIUS, atol=0.01)
+    assert metrics["avoid"].penalties < metrics["press"].penalties < metrics["direct"].penalties
+    assert metrics["avoid"].episode_return > metrics["press"].episode_return \
+        > metrics["direct"].episode_return
+    # where machines do not collide, avoid steers to the centre as go_to_goal does
+    free = {**world, "machines_collide": False}
+    scenario = parse_scenario({"kind": "robot_assignment", "episodes": 1, "world": free,
+                               "solver": {"controller": "avoid"}})
+    final = run_scenario(scenario).trace["trajectory"][-1][0]
+    closest = np.min(np.linalg.norm(final[:, None] - centres[None], axis=-1), axis=1)
+    assert np.all(closest < 0.02)
+
+
 def test_press_drives_a_learned_assignment_and_routes_served_in_sequence():
     for solver, world in (({"name": "att-sched", "options": {"checkpoint": "att-sched-service.pt",
                                                              "actor": "controller"}},
