@@ -4,11 +4,13 @@ achieve against the direct controller on the same episodes.
 1. The path-cost matrix for 100 robots x 100 tasks (a 10 x 10 machine grid with a wall):
    building the grid plus 100 Dijkstra runs plus the lookups, median of repeats.
 2. jobshop_aisles (seeds 20-24 x 20 episodes; the controller was tuned on seeds 0-14):
-   today's setting (hungarian once, reassigned every 10 steps, direct controller) against
+   the setting before shop floors (hungarian once, reassigned every 10 steps, the direct
+   controller) against
    the same episodes with routes on path costs and the path controller; contacts +
    collisions as a share of the direct controller's, return, needing machines served.
-3. The paper's shop (jobshop.yaml, the same seeds, assignment unchanged): contacts per episode
-   with each controller, and how many of them come from a start inside a machine's contact
+3. The paper's shop (jobshop.yaml, the same seeds, assignment unchanged): return and contacts
+   per episode with the direct, press (the default) and path controllers, and how many of
+   the contacts come from a start inside a machine's contact
    zone (MPE draws starts uniformly; no controller can avoid those); and the path
    controller with starts drawn clear (``world.starts: clear``, a different draw).
 
@@ -102,7 +104,7 @@ def main(argv: list[str]) -> None:
     both = [today["contacts"] + today["collisions"], ours["contacts"] + ours["collisions"]]
     rows = [[name, f"{r['return']:.1f}", f"{r['contacts']:.1f}", f"{r['collisions']:.1f}",
              f"{r['served']:.1%}", f"{r['makespan']:.1f}"]
-            for name, r in (("direct controller, once (today)", today),
+            for name, r in (("direct controller, once (before floors)", today),
                             ("path controller, routes on path costs", ours))]
     print_table(f"jobshop_aisles, seeds {args.seeds} x {args.episodes} episodes (same draws)",
                 ["setting", "return", "machine contacts", "collisions", "served (lowest)",
@@ -113,7 +115,8 @@ def main(argv: list[str]) -> None:
           f" {1 - ours['return'] / today['return']:.1%} better (target >= 30 %)")
     paper = SCENARIOS / "jobshop.yaml"
     rows = []
-    for controller, starts in (("direct", "uniform"), ("path", "uniform"), ("path", "clear")):
+    for controller, starts in (("direct", "uniform"), ("press", "uniform"), ("path", "uniform"),
+                               ("path", "clear")):
         r = mean_over_seeds(paper, args.episodes, seeds, **{"solver.controller": controller,
                                                             "world.starts": starts})
         rows.append([f"{controller}, {starts} starts", f"{r['return']:.2f}",

@@ -191,8 +191,11 @@ def full_schedule(log: Path, out: Path, reference: float | None = None) -> dict:
     ax.plot(episodes, [r["eval_return"] for r in rows], marker="o", ms=3,
             label="Att-Sched (paper), 1 seed")
     reference = hungarian_reference() if reference is None else reference
+    direct = hungarian_reference(controller="direct")
     ax.axhline(reference, color="k", ls="--", lw=1,
                label=f"hungarian + press controller ({reference:.1f})")
+    ax.axhline(direct, color="0.45", ls=":", lw=1,
+               label=f"hungarian + direct controller ({direct:.1f})")
     ax.set_ylim(max(-300, ax.get_ylim()[0]), 0)
     ax.set_xlabel("training episodes")
     ax.set_ylabel("evaluation return")

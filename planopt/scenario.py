@@ -504,10 +504,10 @@ class AssignSolverSpec(_Spec):
     reassign_every: Int = Field(0, ge=0, description="steps between assignments; 0 = once at t=0")
     controller: Literal["press", "direct", "avoid", "path"] = Field(
         "press", description="how non-learned assigners drive robots: straight, then pressed"
-                             " against the goal machine (its contact counted); straight at the"
-                             " goal's centre; steering around other machines and robots, then"
-                             " pressed as press is; or"
-                             " along the shortest path with reciprocal velocity obstacles")
+                             " against the goal machine where machines collide (its contact"
+                             " counted); straight at the goal's centre; steering around other"
+                             " machines and robots, then pressed as press is; or along the"
+                             " shortest path with reciprocal velocity obstacles")
     time_limit: Real = Field(10.0, gt=0.0, le=1e6, description="seconds per decision")
     options: dict[str, Any] = Field(default_factory=dict)
 

@@ -1,8 +1,9 @@
 """Go-to-goal control for the non-learned assigners, in the env's own action space.
 
 Under MPE physics a robot's next position is p + v dt whatever it does now, and its action
-a sets the velocity after that: v' = (1 - damping) v + 5 a dt. The controller picks the v'
-that closes half the remaining gap per step (no overshoot while unsaturated), optionally
+a sets the velocity after that: v' = (1 - damping) v + 5 a dt. ``go_to_goal`` (``controller:
+direct``) picks the v' that closes half the remaining gap per step (no overshoot while
+unsaturated; ``press_on_goal`` closes 0.7 of it), optionally
 adds a velocity that steers around obstacles (machines that are not the goal, other
 robots), and scales the action back into [-1, 1]^2 without turning it. ``press_on_goal``
 instead stops where a full push balances the goal machine's contact, and holds there
@@ -32,11 +33,12 @@ AVOID_SPEED = 1.5      # arena units / s at contact; MPE's top speed at full act
 # contact force (CONTACT_FORCE per unit of penetration) balances the push (SENSITIVITY).
 PRESS_DEPTH = SENSITIVITY / CONTACT_FORCE
 PRESS_RADIUS = SERVICE_RADIUS - PRESS_DEPTH  # centre distance of a robot pressed on its machine
-# Pressing closes its gap faster than go_to_goal: the contact zone starts 0.05 before its
-# stop, so it touches (and serves) sooner. Tuned on scenario seeds 10-12: on the paper's shop
-# 0.5, 0.6, 0.7, 0.8 gave service times of 6.6, 6.2, 6.0, 5.9 steps (seeds 11 and 12) and
-# returns within 1 % (0.7 and 0.8 best); on the large shop the return moved either way by up
-# to 7 % (50 episodes). 0.7 is the middle of what helped.
+# Pressing closes its gap faster than go_to_goal's 0.5: its stop lies 0.05 inside the contact
+# zone, so closing 0.5 a step it touches (and serves) later than at 0.7. Tuned on scenario
+# seeds 10-12: on the paper's shop (200 episodes) 0.5, 0.6, 0.7 and 0.8 gave service times
+# of 6.6, 6.2, 6.0 and 5.9 steps (seeds 11 and 12) and returns within 1 % (0.8 best by
+# 0.1 %); on the large shop (50 episodes) 0.8 was worse than 0.7 in both seeds tried (-355.2
+# and -349.8 against -340.5 and -346.2).
 PRESS_CLOSE_PER_STEP = 0.7
 
 
@@ -84,9 +86,9 @@ def go_to_goal(robot_pos: np.ndarray, robot_vel: np.ndarray, goal_pos: np.ndarra
 def _steered(wanted_vel: np.ndarray, next_pos: np.ndarray, goal_pos: np.ndarray,
              machine_pos: np.ndarray | None, goal_machine: np.ndarray | None,
              avoid_robots: bool) -> np.ndarray:
-    """``wanted_vel`` (B, n, 2) plus the velocity steering round machines other than each
-    robot's goal machine (with ``machine_pos``) and round the other robots
-    (``avoid_robots``)."""
+    """``wanted_vel`` (B, n, 2) plus the velocity steering the robots at ``next_pos`` (B, n,
+    2), bound for ``goal_pos`` (B, n, 2), round machines at ``machine_pos`` (B, m, 2) other
+    than each one's ``goal_machine`` (B, n) index, and round each other (``avoid_robots``)."""
     if machine_pos is not None:
         m = machine_pos.shape[1]
         active = None

@@ -20,5 +20,5 @@ world:
   machines_collide: true
 solver:
   name: milp
-  controller: avoid                  # steer around the machines in the way
+  controller: avoid                  # steer around the machines in the way, press on its own
   options: {forbidden: [[0, 4]]}     # robot 0 cannot reach the machine at (0, 0.7)

@@ -1,4 +1,4 @@
-"""The go-to-goal controller and the episode loop it serves."""
+"""The controllers (direct, press, avoid) and the episode loop they serve."""
 
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ def test_a_pressed_robot_stays_touching_its_machine_where_a_direct_one_bounces_o
     # robot 1 has no machine: its goal is where it starts, and it holds there
     goals[0, 1] = (0.9, 0.9)
     has_machine = np.array([[True, False]])
-    distances = {}
+    distances, touched = {}, {}
     for how in ("direct", "press"):
         env = JobShopEnv(world)
         # robot 1 starts moving, so it must come back to its goal against its drift
@@ -47,10 +47,13 @@ def test_a_pressed_robot_stays_touching_its_machine_where_a_direct_one_bounces_o
             env.step(actions)
             seen.append(np.hypot(*(env.robot_pos[0, 0] - machine)))
         distances[how] = np.array(seen[-20:])
+        touched[how] = int(np.argmax(np.array(seen) < SERVICE_RADIUS))
         np.testing.assert_allclose(env.robot_pos[0, 1], (0.9, 0.9), atol=1e-3)
     assert np.all(distances["press"] < SERVICE_RADIUS)
     np.testing.assert_allclose(distances["press"], PRESS_RADIUS, atol=0.01)
     assert np.any(distances["direct"] >= SERVICE_RADIUS)  # thrown back by the contact
+    # stopping short of the centre costs the pressed robot at most a step of arrival
+    assert touched["direct"] <= touched["press"] <= touched["direct"] + 1
 
 
 def test_the_press_controller_drives_the_paper_shop_closer_than_the_direct_one():
@@ -87,8 +90,9 @@ def test_avoid_steers_round_machines_in_the_way_and_presses_on_its_own():
         run = run_scenario(scenario)
         metrics[how] = run.metrics
         assert run.metrics.served == 1.0
+        if how == "avoid":
+            last = run.trace["trajectory"][-20:, 0]                       # (20, n, 2)
     # over the last 20 steps each robot stays pressed on its needing machine
-    last = run.trace["trajectory"][-20:, 0]                               # (20, n, 2)
     resting = np.linalg.norm(last[:, :, None] - centres[None, None], axis=-1).min(axis=2)
     np.testing.assert_allclose(resting, PRESS_RADIUS, atol=0.01)
     assert metrics["avoid"].penalties < metrics["press"].penalties < metrics["direct"].penalties
@@ -146,6 +150,24 @@ def test_steering_cuts_machine_contacts_on_a_blocked_line():
             total += int(env.step(actions)[3]["machine_contacts"][0])
         contacts[steer] = total
     assert contacts[True] < contacts[False]
+
+
+def test_steering_round_robots_cuts_collisions_head_on():
+    # two robots swapping places on one line, no machine in the way
+    world = AssignWorldSpec(robots=[(-0.8, 0.0), (0.8, 0.01)], machines_collide=False,
+                            machines=[MachineSpec(pos=(0.0, 0.9), needs=True, priority=1)])
+    goals = np.array([[[0.8, 0.0], [-0.8, 0.0]]])
+    collisions = {}
+    for avoid in (False, True):
+        env = JobShopEnv(world)
+        env.reset()
+        total = 0
+        for _ in range(40):
+            actions = go_to_goal(env.robot_pos, env.robot_vel, goals, avoid_robots=avoid)
+            total += int(env.step(actions)[3]["collisions"][0])
+        collisions[avoid] = total
+        np.testing.assert_allclose(env.robot_pos, goals, atol=0.05)
+    assert collisions[True] < collisions[False]
 
 
 def test_a_solver_with_act_drives_the_robots_itself():
