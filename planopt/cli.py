@@ -85,17 +85,16 @@ def cmd_solve(args: argparse.Namespace) -> int:
             raise OSError(exc.errno, exc.strerror, str(target)) from exc
         publish(staged, target, args.force, flag)
     if not args.quiet:
-        _print_summary(scenario, result, list(targets.values()))
+        _print_summary(result, list(targets.values()))
     return 0
 
 
-def _print_summary(scenario, result, written: list[Path]) -> None:
+def _print_summary(result, written: list[Path]) -> None:
     from rich.table import Table
 
     from planopt.terminal import stdout_console
 
-    table = Table(title=f"{scenario.kind} '{scenario.name}': solver {result.solver.name},"
-                  f" seed {result.seed}")
+    table = Table(title=result.headline())
     table.add_column("metric")
     table.add_column("value", justify="right")
     for label, value in result.summary_rows():

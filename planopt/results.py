@@ -110,13 +110,18 @@ class Result:
         """(label, value) rows: the model's metrics, then decisions and times."""
         return self.metrics.summary_rows() + timing_rows(self)
 
+    def headline(self) -> str:
+        """What ran: model, scenario, solver, who drove the robots (job shop), seed."""
+        driven = self.trace.get("driven_by")
+        return (f"{self.model} '{self.scenario.get('name')}': solver {self.solver.name},"
+                f"{f' {driven},' if driven else ''} seed {self.seed}")
+
     def summary(self) -> str:
         """The summary as plain text, one ``label: value`` line each."""
         rows = self.summary_rows()
         width = max(len(label) for label, _ in rows)
-        head = f"{self.model} '{self.scenario.get('name')}': solver {self.solver.name}," \
-               f" seed {self.seed}"
-        return "\n".join([head] + [f"  {label:<{width}}  {value}" for label, value in rows])
+        return "\n".join([self.headline()]
+                         + [f"  {label:<{width}}  {value}" for label, value in rows])
 
 
 def timing_rows(result: Result) -> list[tuple[str, str]]:

@@ -188,7 +188,9 @@ def run_scenario(scenario: RobotAssignmentScenario, solver: Solver | None = None
              "needs": tally.needing, "priority": priority, "rewards": tally.rewards,
              "first_plan": [d.plan for d in decisions if d.step == 0],
              "heading": np.array(heading), "rects": env.floor.rects,
-             "discs": env.floor.discs}
+             "discs": env.floor.discs,
+             "driven_by": "its actors driving" if getattr(solver, "act", None) is not None
+             else f"controller {scenario.solver.controller}"}
     return _result(scenario, tally, priority, decisions, started, trace)
 
 

@@ -57,6 +57,7 @@ def test_solve_writes_json_and_plot_and_is_deterministic(tmp_path, capsys):
     assert main(["solve", *args, "--out", str(out2), "--quiet"]) == 0
     summary = capsys.readouterr().out
     assert "episode return" in summary and "optimal assignment rate" in summary
+    assert "solver milp, controller press, seed 3" in summary  # who drove the robots
     assert png.stat().st_size > 10_000
     a, b = json.loads(out1.read_text()), json.loads(out2.read_text())
     assert a["schema"] == "planopt.result/3" and a["kind"] == "robot_assignment"

@@ -188,3 +188,4 @@ def test_a_solver_with_act_drives_the_robots_itself():
     result = run_scenario(scenario, solver=StandStill())
     assert result.metrics.distance_travelled < 1e-9  # only soft-contact drift
     assert result.metrics.optimal_assignment_rate == 1.0
+    assert "its actors driving" in result.headline()
