@@ -13,13 +13,16 @@ reciprocal relative velocity 2 v' - v_i - v_j (each robot takes half the avoidin
 against every machine but its own goal and every obstacle with v'. No maintained RVO2
 package exists for Python; this sampled form vectorises over episodes, robots and
 candidates at once. ``PathController`` adds what the grid does not know: detours round
-robots in the way, turns at service points too close to use at once, and parking.
+robots in the way, turns at service points too close to use at once, parking, and (served
+once) pressing on the machine at the end, as ``controller.press_on_goal`` does, where that
+is clear.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from planopt.assign.controller import PRESS_RADIUS, goals_from_assignment, press_on_goal
 from planopt.assign.env import DAMPING, DT, MASS, SENSITIVITY, JobShopEnv
 from planopt.assign.floor import Floor
 from planopt.assign.pathgrid import SERVICE_REACH, PathGrid
@@ -169,6 +172,7 @@ class PathController:
         pos, vel, mpos = env.robot_pos, env.robot_vel, env.machine_pos
         here = pos + vel * DT
         preferred = np.zeros_like(pos)
+        waiting = np.zeros(assignment.shape, dtype=bool)
         arrive = np.full(assignment.shape, np.inf)
         turn = np.full(assignment.shape, np.inf)
         for e, grid in enumerate(self.grids):
@@ -185,6 +189,7 @@ class PathController:
             target = np.where(near[:, None], spot, point)
             waits, retreat = give_way(spot, left, here[e, busy])
             near |= waits
+            waiting[e, busy] = waits
             target = np.where(waits[:, None], retreat, target)
             direction = target - here[e, busy]
             length = np.linalg.norm(direction, axis=1, keepdims=True)
@@ -197,7 +202,35 @@ class PathController:
             self._track(e, grid, busy, goal, arrive[e, busy], here[e])
         m = mpos.shape[1]
         avoid = assignment[..., None] != np.arange(m)
-        return rvo_actions(pos, vel, preferred, mpos, avoid, env.floor, arrive, turn)
+        actions = rvo_actions(pos, vel, preferred, mpos, avoid, env.floor, arrive, turn)
+        if env.machines_collide and not env.sequence:
+            # Serving once, a robot stays at its machine: there it presses, as press_on_goal
+            # does, instead of standing at its service point 0.19 from the centre, where
+            # the machine's contact keeps pushing it back.
+            pressing = self._may_press(assignment, here) & ~waiting
+            if pressing.any():
+                goals = goals_from_assignment(pos, mpos, assignment)
+                pressed = press_on_goal(pos, vel, goals, assignment >= 0)
+                actions = np.where(pressing[..., None], pressed, actions)
+        return actions
+
+    def _may_press(self, assignment: np.ndarray, here: np.ndarray) -> np.ndarray:
+        """(B, n) robots close enough to their machine to head straight for it
+        (APPROACH + SERVICE_REACH from its centre) whose pressing point, PRESS_RADIUS from the
+        centre on their side, and the way there are clear of obstacles and other machines.
+        assignment (B, n); here (B, n, 2) the robots' next positions."""
+        mpos = self.env.machine_pos
+        goals = goals_from_assignment(here, mpos, assignment)
+        away = here - goals
+        dist = np.linalg.norm(away, axis=-1)
+        point = goals + PRESS_RADIUS * away / np.maximum(dist, 1e-12)[..., None]
+        clear = np.ones(dist.shape, dtype=bool)
+        for spot in (point, 0.5 * (point + here)):
+            clear &= self.env.floor.clearance(spot[..., 0], spot[..., 1]) >= ROBOT_RADIUS
+            gap = np.linalg.norm(spot[:, :, None] - mpos[:, None], axis=-1)       # (B, n, m)
+            other = assignment[..., None] != np.arange(mpos.shape[1])
+            clear &= np.all(~other | (gap >= ROBOT_RADIUS + MACHINE_RADIUS), axis=-1)
+        return (assignment >= 0) & (dist < APPROACH + SERVICE_REACH) & clear
 
     def _fields(self, e: int, grid: PathGrid, busy: np.ndarray, goal: np.ndarray
                 ) -> np.ndarray:

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 import planopt
+from planopt.assign.controller import PRESS_RADIUS
 from planopt.assign.env import JobShopEnv
 from planopt.assign.floor import Floor
-from planopt.assign.navigate import time_to_contact
+from planopt.assign.navigate import PathController, grids_for, time_to_contact
 from planopt.assign.pathgrid import SERVICE_REACH, PathGrid
 from planopt.assign.problem import AssignmentProblem
 from planopt.assign.routing import brute_force_routes
@@ -150,6 +151,30 @@ def test_the_path_controller_causes_no_contact_on_the_paper_shop_with_clear_star
     assert result.metrics.penalties == 0.0
     assert result.metrics.served == 1.0
     assert result.metrics.gap_to == "optimum"  # served once: the Hungarian optimum
+
+
+def test_path_robots_serving_once_press_on_their_machine_where_it_is_clear():
+    machines = [{"pos": [0.0, 0.4], "needs": True, "priority": 1.0}, {"pos": [0.6, 0.4]}]
+    world = {"steps": 50, "robots": [[0.0, -0.6]], "machines": machines}
+    result = _run({"episodes": 1, "world": world, "solver": {"controller": "path"}})
+    last = result.trace["trajectory"][-10:, 0, 0]                        # (10, 2)
+    np.testing.assert_allclose(np.linalg.norm(last - (0.0, 0.4), axis=1), PRESS_RADIUS,
+                               atol=0.01)
+    # served in sequence it stops at the service point and then goes home, not pressing
+    routed = _run({"episodes": 1, "world": {**world, "serve": "sequence"},
+                   "solver": {"controller": "path"}})
+    gone = routed.trace["trajectory"][:, 0, 0]
+    assert np.min(np.linalg.norm(gone - (0.0, 0.4), axis=1)) > PRESS_RADIUS + 0.02
+    # a pressing point (0.15 from the centre) in an obstacle, or touching another machine,
+    # is not pressed into
+    floor = {**world, "machines": [machines[0], {"pos": [0.32, 0.4]}],
+             "obstacles": [{"disc": [-0.3, 0.4], "radius": 0.05}]}
+    env = JobShopEnv(parse_scenario({"kind": "robot_assignment", "world": floor}).world)
+    env.reset()
+    controller = PathController(env, grids_for(env, 0.05))
+    for here, clear in (((-0.18, 0.4), False), ((0.2, 0.4), False), ((0.0, 0.1), True),
+                        ((0.0, -0.1), False)):   # the last is too far to head straight
+        assert controller._may_press(np.array([[0]]), np.array([[here]]))[0, 0] == clear
 
 
 def test_serving_in_sequence_serves_every_task_and_reports_makespan():
