@@ -224,11 +224,11 @@ class PathController:
         away = here - goals
         dist = np.linalg.norm(away, axis=-1)
         point = goals + PRESS_RADIUS * away / np.maximum(dist, 1e-12)[..., None]
+        other = assignment[..., None] != np.arange(mpos.shape[1])                 # (B, n, m)
         clear = np.ones(dist.shape, dtype=bool)
         for spot in (point, 0.5 * (point + here)):
             clear &= self.env.floor.clearance(spot[..., 0], spot[..., 1]) >= ROBOT_RADIUS
             gap = np.linalg.norm(spot[:, :, None] - mpos[:, None], axis=-1)       # (B, n, m)
-            other = assignment[..., None] != np.arange(mpos.shape[1])
             clear &= np.all(~other | (gap >= ROBOT_RADIUS + MACHINE_RADIUS), axis=-1)
         return (assignment >= 0) & (dist < APPROACH + SERVICE_REACH) & clear
 

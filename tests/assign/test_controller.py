@@ -130,25 +130,30 @@ def test_unassigned_robots_hold_position():
     np.testing.assert_allclose(goals, [[[-0.9, -0.9], [0.3, 0.4]]])
 
 
+def _episode_total(world, steps, counter, act):
+    """``counter`` summed over ``steps`` env steps of ``world`` driven by ``act(env)``, and
+    the env at the end."""
+    env = JobShopEnv(world)
+    env.reset()
+    total = 0
+    for _ in range(steps):
+        total += int(env.step(act(env))[3][counter][0])
+    return total, env
+
+
 def test_steering_cuts_machine_contacts_on_a_blocked_line():
     # A non-needing machine sits right on the robot's straight line to its task.
     world = AssignWorldSpec(robots=[(0.0, -0.9)], machines=[
         MachineSpec(pos=(0.0, 0.0), needs=False), MachineSpec(pos=(0.0, 0.8), needs=True,
                                                               priority=1)])
+    goal = np.array([[[0.0, 0.8]]])
     contacts = {}
     for steer in (False, True):
-        env = JobShopEnv(world)
-        env.reset()
-        total = 0
-        for _ in range(50):
-            goal = np.array([[[0.0, 0.8]]])
-            if steer:
-                actions = go_to_goal(env.robot_pos, env.robot_vel, goal, env.machine_pos,
-                                     np.array([[1]]))
-            else:
-                actions = go_to_goal(env.robot_pos, env.robot_vel, goal)
-            total += int(env.step(actions)[3]["machine_contacts"][0])
-        contacts[steer] = total
+        contacts[steer], _ = _episode_total(
+            world, 50, "machine_contacts",
+            lambda env, steer=steer: go_to_goal(env.robot_pos, env.robot_vel, goal,
+                                                env.machine_pos if steer else None,
+                                                np.array([[1]]) if steer else None))
     assert contacts[True] < contacts[False]
 
 
@@ -159,13 +164,10 @@ def test_steering_round_robots_cuts_collisions_head_on():
     goals = np.array([[[0.8, 0.0], [-0.8, 0.0]]])
     collisions = {}
     for avoid in (False, True):
-        env = JobShopEnv(world)
-        env.reset()
-        total = 0
-        for _ in range(40):
-            actions = go_to_goal(env.robot_pos, env.robot_vel, goals, avoid_robots=avoid)
-            total += int(env.step(actions)[3]["collisions"][0])
-        collisions[avoid] = total
+        collisions[avoid], env = _episode_total(
+            world, 40, "collisions",
+            lambda env, avoid=avoid: go_to_goal(env.robot_pos, env.robot_vel, goals,
+                                                avoid_robots=avoid))
         np.testing.assert_allclose(env.robot_pos, goals, atol=0.05)
     assert collisions[True] < collisions[False]
 
