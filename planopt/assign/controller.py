@@ -132,9 +132,7 @@ def press_on_goal(robot_pos: np.ndarray, robot_vel: np.ndarray, goal_pos: np.nda
     the centre on the paper's shop (touching 40 % of the time, where the reward charges
     every step's distance); pressed, it rests about 0.15 from it, touching."""
     next_pos = robot_pos + robot_vel * DT
-    away = next_pos - goal_pos
-    dist = np.sqrt(np.sum(away * away, axis=-1, keepdims=True))
-    approach = goal_pos + PRESS_RADIUS * away / np.maximum(dist, 1e-12)
+    approach, dist = pressing_point(next_pos, goal_pos)
     target = np.where(dist > PRESS_RADIUS, approach, next_pos)
     target = np.where(has_machine[..., None], target, goal_pos)
     wanted_vel = _steered(PRESS_CLOSE_PER_STEP * (target - next_pos) / DT, next_pos,
@@ -143,6 +141,14 @@ def press_on_goal(robot_pos: np.ndarray, robot_vel: np.ndarray, goal_pos: np.nda
     offset = robot_pos - goal_pos
     push = contact_force(offset, np.sqrt(np.sum(offset * offset, axis=-1)), SERVICE_RADIUS)
     return _action_for(wanted_vel, robot_vel, np.where(has_machine[..., None], push, 0.0))
+
+
+def pressing_point(pos: np.ndarray, goal_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The point (..., 2) ``PRESS_RADIUS`` from the machine centre ``goal_pos`` on the side
+    of ``pos`` (..., 2), and the centre distance of ``pos`` (..., 1)."""
+    away = pos - goal_pos
+    dist = np.sqrt(np.sum(away * away, axis=-1, keepdims=True))
+    return goal_pos + PRESS_RADIUS * away / np.maximum(dist, 1e-12), dist
 
 
 def goals_from_assignment(robot_pos: np.ndarray, machine_pos: np.ndarray,

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planopt.assign.controller import PRESS_RADIUS, goals_from_assignment, press_on_goal
+from planopt.assign.controller import goals_from_assignment, press_on_goal, pressing_point
 from planopt.assign.env import DAMPING, DT, MASS, SENSITIVITY, JobShopEnv
 from planopt.assign.floor import Floor
 from planopt.assign.pathgrid import SERVICE_REACH, PathGrid
@@ -220,10 +220,8 @@ class PathController:
         centre on their side, and the way there are clear of obstacles and other machines.
         assignment (B, n); here (B, n, 2) the robots' next positions."""
         mpos = self.env.machine_pos
-        goals = goals_from_assignment(here, mpos, assignment)
-        away = here - goals
-        dist = np.linalg.norm(away, axis=-1)
-        point = goals + PRESS_RADIUS * away / np.maximum(dist, 1e-12)[..., None]
+        point, dist = pressing_point(here, goals_from_assignment(here, mpos, assignment))
+        dist = dist[..., 0]
         other = assignment[..., None] != np.arange(mpos.shape[1])                 # (B, n, m)
         clear = np.ones(dist.shape, dtype=bool)
         for spot in (point, 0.5 * (point + here)):
